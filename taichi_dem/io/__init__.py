@@ -1,0 +1,1 @@
+"""Readers and writers: ParaView series (VTK XML), CSV tables, run folders."""

@@ -1,0 +1,159 @@
+"""The run folder: what ``taichi-dem run`` writes and every other command reads.
+
+Layout (see docs/run-folder.md)::
+
+    run.json          metadata: case name, box, species, analysis settings, status
+    case.toml         the resolved case (every default filled in)
+    particles.pvd     ParaView series -> frames/particles_NNNNNN.vtp
+    diagnostics.csv   t, step, kinetic energy, contacts, overlaps, bed height, dt
+    indices.csv       mixing and percolation indices at every output time
+    run.log           the log
+    images/           snapshot renders;  plots/  charts
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+from pathlib import Path
+
+from ..errors import UserError
+from .vtk_series import read_frame, read_pvd
+
+META_NAME = "run.json"
+PVD_NAME = "particles.pvd"
+FORMAT_TAG = "taichi_dem-run"
+
+
+def write_json_atomic(path: Path, data: dict) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, sort_keys=False))
+    os.replace(tmp, path)
+
+
+class CsvLog:
+    """A CSV table appended row by row and flushed each time, so nothing written is
+    lost if the run stops.  Columns are fixed by the first row."""
+
+    def __init__(self, path: str | Path, columns: list[str] | None = None):
+        self.path = Path(path)
+        self.columns = columns
+        self._fh = None
+        self._writer = None
+
+    def append(self, row: dict) -> None:
+        if self._writer is None:
+            if self.columns is None:
+                self.columns = list(row)
+            self._fh = open(self.path, "w", newline="")
+            self._writer = csv.DictWriter(self._fh, fieldnames=self.columns, extrasaction="ignore")
+            self._writer.writeheader()
+        self._writer.writerow({k: _fmt(row.get(k)) for k in self.columns})
+        self._fh.flush()
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+            self._writer = None
+
+
+def _fmt(value):
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value)
+    try:
+        import numpy as np
+
+        if isinstance(value, np.floating):
+            return repr(float(value))
+        if isinstance(value, np.integer):
+            return int(value)
+    except ImportError:  # pragma: no cover
+        pass
+    return value
+
+
+def read_csv(path: str | Path) -> dict[str, list]:
+    """Read a CSV written by CsvLog into columns of floats (empty cells become nan)."""
+    import numpy as np
+
+    path = Path(path)
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        return {}
+    out = {}
+    for key in rows[0]:
+        vals = []
+        for r in rows:
+            try:
+                vals.append(float(r[key]) if r[key] not in ("", None) else float("nan"))
+            except ValueError:
+                vals.append(r[key])
+        out[key] = np.asarray(vals) if all(isinstance(v, float) for v in vals) else vals
+    return out
+
+
+class RunFolder:
+    """Read access to a run folder.  Raises UserError when ``path`` is not one."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        meta = self.path / META_NAME
+        if not self.path.is_dir():
+            raise UserError(f"{self.path} is not a folder; give the run folder that "
+                            "'taichi-dem run' wrote (it holds run.json and particles.pvd)")
+        if not meta.is_file():
+            raise UserError(f"{self.path} is not a taichi_dem run folder: it has no {META_NAME}. "
+                            "Give the folder that 'taichi-dem run' wrote (default runs/<case name>/)")
+        try:
+            self.meta = json.loads(meta.read_text())
+        except json.JSONDecodeError as exc:
+            raise UserError(f"{meta} is not valid JSON ({exc}); the run folder is damaged") from None
+        if self.meta.get("format") != FORMAT_TAG:
+            raise UserError(f"{meta} is not a taichi_dem run description (format tag missing)")
+
+    @property
+    def pvd(self) -> Path:
+        return self.path / PVD_NAME
+
+    @property
+    def species_names(self) -> list[str]:
+        return [s["name"] for s in self.meta["species"]]
+
+    def frames(self) -> list[tuple[float, Path]]:
+        """(simulated time, frame path) of every frame written so far."""
+        if not self.pvd.is_file():
+            raise UserError(f"{self.path} has no {PVD_NAME}: the run wrote no frame yet")
+        return read_pvd(self.pvd)
+
+    def load_frame(self, index: int) -> dict:
+        """Snapshot dict of frame ``index`` (negative counts from the end), with ``t``."""
+        frames = self.frames()
+        if not frames:
+            raise UserError(f"{self.pvd} lists no frames")
+        try:
+            t, path = frames[index]
+        except IndexError:
+            raise UserError(f"frame {index} does not exist: {self.path} has {len(frames)} "
+                            f"frames (0 to {len(frames) - 1})") from None
+        snap = read_frame(path)
+        snap["t"] = t
+        return snap
+
+    def frame_at_time(self, time: float) -> int:
+        """Index of the frame whose time is nearest ``time``."""
+        frames = self.frames()
+        return min(range(len(frames)), key=lambda k: abs(frames[k][0] - time))
+
+    def images_dir(self) -> Path:
+        d = self.path / "images"
+        d.mkdir(exist_ok=True)
+        return d
+
+    def plots_dir(self) -> Path:
+        d = self.path / "plots"
+        d.mkdir(exist_ok=True)
+        return d

@@ -1,0 +1,142 @@
+"""ParaView time series: one ``.vtp`` poly-data file per frame listed in a ``.pvd``.
+
+Each sphere is a point with one vertex cell (ParaView and VTK's sphere mappers draw
+nothing without cells).  Point-data arrays carry the names LIGGGHTS uses (``id``,
+``type``, ``radius``, ``v``, ``omega``, ``f``) plus ``species`` (0-based index into the
+case's species list) and ``mass``, so a LIGGGHTS user's ParaView state applies.
+
+vtk's XML writer is used because it measured about twice meshio's speed (zlib,
+100k spheres); frames are written with zlib level 1 compression.
+"""
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+# Arrays written to every frame, with their numpy dtype and number of components.
+POINT_ARRAYS = {
+    "id": (np.int64, 1),
+    "type": (np.int32, 1),
+    "species": (np.int32, 1),
+    "radius": (np.float64, 1),
+    "mass": (np.float64, 1),
+    "v": (np.float64, 3),
+    "omega": (np.float64, 3),
+    "f": (np.float64, 3),
+}
+
+
+def _vtk():
+    os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    import vtk
+    from vtk.util import numpy_support
+
+    return vtk, numpy_support
+
+
+def write_frame(path: str | Path, snapshot: dict) -> None:
+    """Write one frame.  ``snapshot`` holds ``x`` (N,3) and the arrays of POINT_ARRAYS
+    (``type`` defaults to species + 1, ``f`` to zeros)."""
+    vtk, ns = _vtk()
+    x = np.ascontiguousarray(snapshot["x"], dtype=np.float64)
+    n = len(x)
+    poly = vtk.vtkPolyData()
+    points = vtk.vtkPoints()
+    points.SetData(ns.numpy_to_vtk(x, deep=True))
+    poly.SetPoints(points)
+    # One vertex cell per point: connectivity 0..n-1, offsets 0..n.
+    cells = vtk.vtkCellArray()
+    offsets = ns.numpy_to_vtkIdTypeArray(np.arange(n + 1, dtype=np.int64), deep=True)
+    conn = ns.numpy_to_vtkIdTypeArray(np.arange(n, dtype=np.int64), deep=True)
+    cells.SetData(offsets, conn)
+    poly.SetVerts(cells)
+    data = dict(snapshot)
+    data.setdefault("type", np.asarray(snapshot["species"]) + 1)
+    data.setdefault("f", np.zeros((n, 3)))
+    for name, (dtype, comps) in POINT_ARRAYS.items():
+        values = np.ascontiguousarray(data[name], dtype=dtype)
+        if comps == 3:
+            values = values.reshape(n, 3)
+        arr = ns.numpy_to_vtk(values, deep=True)
+        arr.SetName(name)
+        poly.GetPointData().AddArray(arr)
+    writer = vtk.vtkXMLPolyDataWriter()
+    writer.SetFileName(str(path))
+    writer.SetInputData(poly)
+    writer.SetCompressorTypeToZLib()
+    writer.SetCompressionLevel(1)
+    writer.SetDataModeToAppended()
+    writer.EncodeAppendedDataOff()
+    if not writer.Write():
+        raise OSError(f"VTK could not write {path}")
+
+
+def read_frame(path: str | Path) -> dict:
+    """Read a frame written by :func:`write_frame` (or any ``.vtp`` with those arrays)
+    back to numpy: ``x`` plus every point-data array present."""
+    vtk, ns = _vtk()
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"frame file {path} does not exist")
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    poly = reader.GetOutput()
+    if poly is None or poly.GetPoints() is None:
+        raise ValueError(f"{path} holds no points: not a particle frame")
+    out = {"x": ns.vtk_to_numpy(poly.GetPoints().GetData()).astype(np.float64)}
+    pd = poly.GetPointData()
+    for k in range(pd.GetNumberOfArrays()):
+        arr = pd.GetArray(k)
+        out[arr.GetName()] = ns.vtk_to_numpy(arr).copy()
+    return out
+
+
+class PvdSeries:
+    """A ``.pvd`` collection that is rewritten after every frame, so the series on disk
+    is always complete up to the last frame written (a crash loses nothing)."""
+
+    def __init__(self, pvd_path: str | Path, frame_dir: str = "frames", stem: str = "particles"):
+        self.pvd_path = Path(pvd_path)
+        self.frame_dir = self.pvd_path.parent / frame_dir
+        self.frame_dir.mkdir(parents=True, exist_ok=True)
+        self.stem = stem
+        self.entries: list[tuple[float, str]] = []
+
+    def append(self, time: float, snapshot: dict) -> Path:
+        index = len(self.entries)
+        frame = self.frame_dir / f"{self.stem}_{index:06d}.vtp"
+        write_frame(frame, snapshot)
+        self.entries.append((float(time), frame.relative_to(self.pvd_path.parent).as_posix()))
+        self._write_pvd()
+        return frame
+
+    def _write_pvd(self) -> None:
+        root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
+        coll = ET.SubElement(root, "Collection")
+        for t, rel in self.entries:
+            ET.SubElement(coll, "DataSet", timestep=repr(t), group="", part="0", file=rel)
+        tmp = self.pvd_path.with_suffix(".pvd.tmp")
+        ET.ElementTree(root).write(tmp, xml_declaration=True, encoding="utf-8")
+        os.replace(tmp, self.pvd_path)
+
+
+def read_pvd(pvd_path: str | Path) -> list[tuple[float, Path]]:
+    """List (time, absolute frame path) of a ``.pvd`` collection, sorted by time."""
+    pvd_path = Path(pvd_path)
+    if not pvd_path.is_file():
+        raise FileNotFoundError(f"{pvd_path} does not exist")
+    try:
+        root = ET.parse(pvd_path).getroot()
+    except ET.ParseError as exc:
+        raise ValueError(f"{pvd_path} is not valid XML: {exc}") from None
+    out = []
+    for ds in root.iter("DataSet"):
+        if "file" not in ds.attrib:
+            raise ValueError(f"{pvd_path}: a DataSet entry has no 'file' attribute")
+        out.append((float(ds.attrib.get("timestep", 0.0)), pvd_path.parent / ds.attrib["file"]))
+    out.sort(key=lambda e: e[0])
+    return out
