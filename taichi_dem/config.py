@@ -1,0 +1,505 @@
+"""Case files: TOML (or a dict of the same shape) to frozen, validated dataclasses.
+
+The schema is documented in docs/case-file.md.  Every error names the key's dotted
+path and says what would be valid.  No Taichi here.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import CaseError
+
+WALL_NAMES = ("x-", "x+", "y-", "y+", "z-", "z+")
+SWELLING_LAWS = ("exponential", "none")
+MASS_RULES = ("constant_density", "constant_mass", "water_uptake")
+PREPARATIONS = ("mixed", "layered", "explicit")
+TANGENTIAL_MODELS = ("history", "increment")
+EXECUTIONS = ("auto", "fused", "parallel")
+WATER_DENSITY = 1000.0  # kg/m^3, for the water_uptake mass rule
+# Densest random packing a generated bed can reach: a bed whose spheres need more
+# volume than this fraction of the box cannot fit.
+RANDOM_CLOSE_PACKING = 0.64
+
+
+def _positive(v):
+    return v > 0
+
+
+def _non_negative(v):
+    return v >= 0
+
+
+def _fraction_open(v):
+    return 0 < v <= 1
+
+
+def _check(predicate, message):
+    return (predicate, message)
+
+
+# ---------------------------------------------------------------- dataclasses
+@dataclass(frozen=True)
+class Material:
+    """Elastic and contact properties of one named material."""
+    youngs_modulus: float = field(metadata={"check": _check(_positive, "a Young's modulus > 0 in Pa")})
+    poisson_ratio: float = field(metadata={"check": _check(lambda v: -1 < v <= 0.5, "a Poisson ratio in (-1, 0.5]")})
+    density: float = field(default=0.0, metadata={"check": _check(_non_negative, "a density >= 0 in kg/m^3 (> 0 for a sphere material)")})
+    friction: float = field(default=0.5, metadata={"check": _check(_non_negative, "a friction coefficient >= 0")})
+    restitution: float = field(default=0.5, metadata={"check": _check(lambda v: 0 < v <= 1, "a restitution coefficient in (0, 1]")})
+
+
+@dataclass(frozen=True)
+class Pair:
+    """Restitution and friction for one pair of materials, overriding their own."""
+    materials: tuple[str, str] = field(metadata={"len": 2})
+    restitution: float | None = field(default=None, metadata={"check": _check(lambda v: 0 < v <= 1, "a restitution coefficient in (0, 1]")})
+    friction: float | None = field(default=None, metadata={"check": _check(_non_negative, "a friction coefficient >= 0")})
+
+
+@dataclass(frozen=True)
+class Swelling:
+    """Radius from soaking time: r = r0 (1 + (Dbar^3 - 1)(1 - exp(-k t)))^(1/3)."""
+    law: str = field(default="exponential", metadata={"choices": SWELLING_LAWS})
+    rate: float = field(default=0.003, metadata={"check": _check(_non_negative, "a rate k >= 0 in 1/s")})
+    diameter_ratio: float = field(default=6.18, metadata={"check": _check(_positive, "a final/initial diameter ratio > 0")})
+    mass_rule: str = field(default="constant_density", metadata={"choices": MASS_RULES})
+
+
+@dataclass(frozen=True)
+class Species:
+    name: str
+    material: str
+    radius: float = field(metadata={"check": _check(_positive, "a radius > 0 in m")})
+    count: int = field(default=0, metadata={"check": _check(_non_negative, "a count >= 0")})
+    swelling: Swelling = field(default_factory=lambda: Swelling(law="none"))
+
+    def radius_at(self, t: float) -> float:
+        """Radius (m) after soaking time t (s)."""
+        sw = self.swelling
+        if sw.law == "none":
+            return self.radius
+        return self.radius * (1 + (sw.diameter_ratio ** 3 - 1) * (1 - math.exp(-sw.rate * t))) ** (1 / 3)
+
+
+@dataclass(frozen=True)
+class Box:
+    lower: tuple[float, float, float] = field(metadata={"len": 3})
+    upper: tuple[float, float, float] = field(metadata={"len": 3})
+    walls: tuple[str, ...] = field(default=WALL_NAMES, metadata={"choices_each": WALL_NAMES})
+    wall_material: str = "wall"
+
+    @property
+    def size(self) -> tuple[float, float, float]:
+        return tuple(u - l for l, u in zip(self.lower, self.upper))
+
+
+@dataclass(frozen=True)
+class ExplicitParticle:
+    species: str
+    x: tuple[float, float, float] = field(metadata={"len": 3})
+    v: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), metadata={"len": 3})
+    omega: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), metadata={"len": 3})
+
+
+@dataclass(frozen=True)
+class Preparation:
+    """How the bed is made before soaking starts."""
+    method: str = field(default="mixed", metadata={"choices": PREPARATIONS})
+    order: tuple[str, ...] = ()
+    particles: tuple[ExplicitParticle, ...] = ()
+    file: str = ""
+    # Generation: spheres are placed at random without overlap in a column of the
+    # box whose solid fraction is this (random sequential addition jams near 0.38).
+    generation_solid_fraction: float = field(default=0.2, metadata={"check": _check(lambda v: 0 < v <= 0.35, "a solid fraction in (0, 0.35]")})
+    # Settling is over when the kinetic energy falls below this fraction of the
+    # bed's potential-energy scale  M |g| d_mean  (checked every check_interval).
+    rest_kinetic_energy_ratio: float = field(default=1e-6, metadata={"check": _check(_positive, "a ratio > 0")})
+    check_interval: float = field(default=0.05, metadata={"check": _check(_positive, "a time > 0 in s")})
+    max_time: float = field(default=10.0, metadata={"check": _check(_positive, "a time > 0 in s")})
+    min_time: float = field(default=0.2, metadata={"check": _check(_non_negative, "a time >= 0 in s")})
+
+
+@dataclass(frozen=True)
+class TimeSettings:
+    step: float | str = "auto"
+    rayleigh_fraction: float = field(default=0.2, metadata={"check": _check(_fraction_open, "a fraction in (0, 1]")})
+    soak: float = field(default=20.0, metadata={"check": _check(_non_negative, "a soaking duration >= 0 in s")})
+    output_interval: float = field(default=0.5, metadata={"check": _check(_positive, "an interval > 0 in s")})
+    # Follow the growing Rayleigh time of the smallest sphere as the bed swells.
+    follow_rayleigh: bool = False
+    # Allow a time step above the Rayleigh time (stability studies only).
+    allow_above_rayleigh: bool = False
+
+
+@dataclass(frozen=True)
+class ContactSettings:
+    tangential: str = field(default="history", metadata={"choices": TANGENTIAL_MODELS})
+    clip_normal_force: bool = False
+    # Neighbour-list skin as a fraction of the current smallest radius.
+    skin_fraction: float = field(default=0.4, metadata={"check": _check(_positive, "a fraction > 0")})
+    # Neighbours stored per sphere (half list); 0 = sized from the final size ratio.
+    neighbour_capacity: int = field(default=0, metadata={"check": _check(_non_negative, "a count >= 0 (0 = automatic)")})
+
+
+@dataclass(frozen=True)
+class ExecutionSettings:
+    # fused: many steps per kernel launch on one thread (small beds); parallel: one
+    # parallel kernel per phase per step (large beds); auto: by bed size.
+    mode: str = field(default="auto", metadata={"choices": EXECUTIONS})
+    parallel_above: int = field(default=20000, metadata={"check": _check(_positive, "a sphere count > 0")})
+    # Longest stretch of steps run by one launch in fused mode.
+    steps_per_launch: int = field(default=500, metadata={"check": _check(_positive, "a step count > 0")})
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    vtk: bool = True
+    renders: bool = True
+    plots: bool = True
+    preparation_frames: bool = True
+
+
+@dataclass(frozen=True)
+class Case:
+    box: Box
+    materials: dict[str, Material]
+    species: tuple[Species, ...]
+    name: str = "case"
+    description: str = ""
+    seed: int = 0
+    gravity: tuple[float, float, float] = field(default=(0.0, 0.0, -9.81), metadata={"len": 3})
+    pairs: tuple[Pair, ...] = ()
+    preparation: Preparation = field(default_factory=Preparation)
+    time: TimeSettings = field(default_factory=TimeSettings)
+    contact: ContactSettings = field(default_factory=ContactSettings)
+    execution: ExecutionSettings = field(default_factory=ExecutionSettings)
+    output: OutputSettings = field(default_factory=OutputSettings)
+    source: str = field(default="", metadata={"internal": True})
+
+    # ------------------------------------------------------------ derived values
+    def species_index(self, name: str) -> int:
+        for i, s in enumerate(self.species):
+            if s.name == name:
+                return i
+        raise KeyError(name)
+
+    def particle_count(self) -> int:
+        if self.preparation.method == "explicit":
+            return len(self.preparation.particles)
+        return sum(s.count for s in self.species)
+
+    def pair_property(self, a: str, b: str, key: str) -> float:
+        """Restitution or friction for materials a and b: a [[pairs]] entry if any,
+        else the mean of the two materials' own values (equal values give that value)."""
+        for p in self.pairs:
+            if set(p.materials) == {a, b} and getattr(p, key) is not None:
+                return getattr(p, key)
+        va, vb = getattr(self.materials[a], key), getattr(self.materials[b], key)
+        return 0.5 * (va + vb)
+
+    def rayleigh_time(self, t: float = 0.0) -> float:
+        """Smallest Rayleigh time over the species at soaking time t (s):
+        T_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766), G = E / (2 (1 + nu))."""
+        return min(rayleigh_time(s.radius_at(t), self.materials[s.material]) for s in self.species)
+
+    def time_step(self) -> float:
+        if self.time.step == "auto":
+            return self.time.rayleigh_fraction * self.rayleigh_time(0.0)
+        return float(self.time.step)
+
+    def final_radius_max(self) -> float:
+        return max(s.radius_at(self.time.soak) for s in self.species)
+
+    def to_dict(self) -> dict:
+        """The resolved case as plain data (every default filled), TOML-ready."""
+        def plain(obj):
+            if dataclasses.is_dataclass(obj):
+                out = {}
+                for f in dataclasses.fields(obj):
+                    if f.metadata.get("internal"):
+                        continue
+                    v = getattr(obj, f.name)
+                    if v is None or (f.name in ("particles", "order", "pairs") and not v) or (f.name == "file" and not v):
+                        continue
+                    out[f.name] = plain(v)
+                return out
+            if isinstance(obj, dict):
+                return {k: plain(v) for k, v in obj.items()}
+            if isinstance(obj, (tuple, list)):
+                return [plain(v) for v in obj]
+            return obj
+        return plain(self)
+
+
+def rayleigh_time(radius: float, material: Material) -> float:
+    """Rayleigh time (s) of a sphere of radius (m) of a material: pi r sqrt(rho/G) /
+    (0.1631 nu + 0.8766), with shear modulus G = E / (2 (1 + nu))."""
+    shear = material.youngs_modulus / (2 * (1 + material.poisson_ratio))
+    return math.pi * radius * math.sqrt(material.density / shear) / (0.1631 * material.poisson_ratio + 0.8766)
+
+
+# ---------------------------------------------------------------- generic builder
+def _type_name(tp) -> str:
+    origin = typing.get_origin(tp)
+    if origin is typing.Union or str(origin) == "types.UnionType":
+        return " or ".join(_type_name(a) for a in typing.get_args(tp) if a is not type(None))
+    if origin in (tuple, list):
+        return "a list"
+    if origin is dict:
+        return "a table"
+    if dataclasses.is_dataclass(tp):
+        return "a table"
+    return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}.get(tp, str(tp))
+
+
+def _coerce(value, tp, path: str):
+    """Convert TOML data to the annotated type, or raise CaseError naming the path."""
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if origin is typing.Union or str(origin) == "types.UnionType":
+        errors = []
+        for a in args:
+            if a is type(None):
+                if value is None:
+                    return None
+                continue
+            try:
+                return _coerce(value, a, path)
+            except CaseError as exc:
+                errors.append(str(exc))
+        raise CaseError(f"{path}: expected {_type_name(tp)}, got {value!r}")
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise CaseError(f"{path}: expected a table (key = value entries), got {value!r}")
+        return _build(tp, value, path)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise CaseError(f"{path}: expected a list, got {value!r}")
+        item_type = args[0]
+        return tuple(_coerce(v, item_type, f"{path}[{i}]") for i, v in enumerate(value))
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise CaseError(f"{path}: expected a table, got {value!r}")
+        return {k: _coerce(v, args[1], f"{path}.{k}") for k, v in value.items()}
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise CaseError(f"{path}: expected true or false, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise CaseError(f"{path}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise CaseError(f"{path}: expected a finite number, got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer():
+                return int(value)
+            raise CaseError(f"{path}: expected an integer, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise CaseError(f"{path}: expected a string, got {value!r}")
+        return value
+    raise TypeError(f"unsupported schema type {tp}")  # a bug, not a user error
+
+
+def _build(cls, data: dict, path: str):
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
+    unknown = [k for k in data if k not in fields]
+    if unknown:
+        where = f"{path}." if path else ""
+        raise CaseError(f"unknown key '{where}{unknown[0]}'; valid keys here: {', '.join(fields)}")
+    kwargs = {}
+    for name, f in fields.items():
+        key = f"{path}.{name}" if path else name
+        if name not in data:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise CaseError(f"missing key '{key}' ({_type_name(hints[name])})")
+            continue
+        value = _coerce(data[name], hints[name], key)
+        meta = f.metadata
+        if "len" in meta and len(value) != meta["len"]:
+            raise CaseError(f"{key}: expected a list of {meta['len']} values, got {len(value)}")
+        if "choices" in meta and value not in meta["choices"]:
+            raise CaseError(f"{key}: '{value}' is not one of {', '.join(meta['choices'])}")
+        if "choices_each" in meta:
+            for v in value:
+                if v not in meta["choices_each"]:
+                    raise CaseError(f"{key}: '{v}' is not one of {', '.join(meta['choices_each'])}")
+        if "check" in meta and value is not None:
+            predicate, valid = meta["check"]
+            if not predicate(value):
+                raise CaseError(f"{key} = {value!r} is not valid: expected {valid}")
+        kwargs[name] = value
+    return cls(**kwargs)
+
+
+# ---------------------------------------------------------------- overrides
+def parse_value(text: str):
+    """A --set value: TOML syntax (numbers, true/false, lists, quoted strings); a bare
+    word is taken as a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_override(data: dict, dotted: str, value) -> None:
+    """Set ``a.b.c = value`` in nested case data.  List entries are addressed by index
+    or, for species and materials, by name (``species.fine.count``)."""
+    parts = dotted.split(".")
+    node = data
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        where = ".".join(parts[: i + 1])
+        if isinstance(node, list):
+            idx = None
+            if part.lstrip("-").isdigit():
+                idx = int(part)
+            else:
+                for k, item in enumerate(node):
+                    if isinstance(item, dict) and item.get("name") == part:
+                        idx = k
+            if idx is None or not -len(node) <= idx < len(node):
+                raise CaseError(f"--set {dotted}: '{where}' names no entry (give an index 0..{len(node) - 1} or a name)")
+            if last:
+                node[idx] = value
+            else:
+                node = node[idx]
+        elif isinstance(node, dict):
+            if last:
+                node[part] = value
+            else:
+                node = node.setdefault(part, {})
+        else:
+            raise CaseError(f"--set {dotted}: '{'.'.join(parts[:i])}' is a value, not a table")
+
+
+# ---------------------------------------------------------------- loading
+def load_case(source, overrides: list[str] | dict | None = None) -> Case:
+    """Load a case from a TOML path, a TOML string path-like, or a dict; apply
+    ``overrides`` (``["time.soak=2", ...]`` or ``{"time.soak": 2}``); validate."""
+    base_dir = Path(".")
+    if isinstance(source, Case):
+        data = source.to_dict()
+    elif isinstance(source, dict):
+        data = copy.deepcopy(source)
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise CaseError(f"case file {path} does not exist")
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise CaseError(f"{path} is not valid TOML: {exc}") from None
+        data.setdefault("name", path.stem)
+        base_dir = path.parent
+    if overrides:
+        items = overrides.items() if isinstance(overrides, dict) else []
+        if not isinstance(overrides, dict):
+            parsed = []
+            for text in overrides:
+                if "=" not in text:
+                    raise CaseError(f"--set '{text}': expected KEY=VALUE, e.g. time.soak=2")
+                key, val = text.split("=", 1)
+                parsed.append((key.strip(), parse_value(val.strip())))
+            items = parsed
+        for key, val in items:
+            apply_override(data, key, val)
+    prep = data.get("preparation")
+    if isinstance(prep, dict) and prep.get("file"):
+        prep["particles"] = _read_particle_csv(base_dir / prep["file"])
+    case = _build(Case, data, "")
+    case = dataclasses.replace(case, source=str(source) if not isinstance(source, dict) else "")
+    validate(case)
+    return case
+
+
+def _read_particle_csv(path: Path) -> list[dict]:
+    """Explicit particles from CSV with header x,y,z[,vx,vy,vz][,wx,wy,wz],species."""
+    import csv
+
+    if not path.is_file():
+        raise CaseError(f"preparation.file: {path} does not exist")
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        raise CaseError(f"preparation.file: {path} holds no particles")
+    need = {"x", "y", "z", "species"}
+    missing = need - set(rows[0])
+    if missing:
+        raise CaseError(f"preparation.file: {path} lacks column(s) {', '.join(sorted(missing))}; "
+                        "header must be x,y,z,species (vx,vy,vz,wx,wy,wz optional)")
+    out = []
+    for n, r in enumerate(rows, start=2):
+        try:
+            f = lambda k: float(r.get(k) or 0.0)
+            out.append({"species": r["species"], "x": [f("x"), f("y"), f("z")],
+                        "v": [f("vx"), f("vy"), f("vz")], "omega": [f("wx"), f("wy"), f("wz")]})
+        except ValueError as exc:
+            raise CaseError(f"preparation.file: {path} line {n}: {exc}") from None
+    return out
+
+
+def validate(case: Case) -> None:
+    """Cross-field checks: names resolve, sizes are possible, the time step is stable."""
+    if not case.species:
+        raise CaseError("species: a case needs at least one [[species]] entry")
+    names = [s.name for s in case.species]
+    if len(set(names)) != len(names):
+        raise CaseError(f"species: names must be unique, got {names}")
+    for i, s in enumerate(case.species):
+        if s.material not in case.materials:
+            raise CaseError(f"species[{i}].material: '{s.material}' is not a material; defined: {', '.join(case.materials)}")
+        if case.materials[s.material].density <= 0:
+            raise CaseError(f"materials.{s.material}.density must be > 0 for a sphere material (kg/m^3)")
+    if case.box.walls and case.box.wall_material not in case.materials:
+        raise CaseError(f"box.wall_material: '{case.box.wall_material}' is not a material; "
+                        f"add [materials.{case.box.wall_material}] or name one of {', '.join(case.materials)}")
+    for i, p in enumerate(case.pairs):
+        for m in p.materials:
+            if m not in case.materials:
+                raise CaseError(f"pairs[{i}].materials: '{m}' is not a material; defined: {', '.join(case.materials)}")
+    size = case.box.size
+    for axis, extent in zip("xyz", size):
+        if extent <= 0:
+            raise CaseError(f"box: upper.{axis} must exceed lower.{axis} (got extent {extent})")
+    biggest = max(s.radius for s in case.species)
+    if 2 * biggest >= min(size):
+        raise CaseError(f"box: the largest sphere (diameter {2 * biggest:g} m) does not fit in the box "
+                        f"(smallest side {min(size):g} m); enlarge the box or reduce the radius")
+    prep = case.preparation
+    if prep.method == "explicit":
+        if not prep.particles:
+            raise CaseError("preparation.particles: an explicit preparation needs particles (inline list or preparation.file)")
+        for k, p in enumerate(prep.particles):
+            if p.species not in names:
+                raise CaseError(f"preparation.particles[{k}].species: '{p.species}' is not a species; defined: {', '.join(names)}")
+    else:
+        if case.particle_count() == 0:
+            raise CaseError("species: every count is 0; give at least one sphere (species[i].count)")
+        solid = sum(s.count * 4 / 3 * math.pi * s.radius ** 3 for s in case.species)
+        volume = size[0] * size[1] * size[2]
+        if solid > RANDOM_CLOSE_PACKING * volume:
+            raise CaseError(f"box: the bed's solid volume {solid:.3g} m^3 exceeds {RANDOM_CLOSE_PACKING} of the box "
+                            f"volume {volume:.3g} m^3, so it cannot fit; enlarge the box or reduce species counts")
+        if prep.method == "layered":
+            if sorted(prep.order) != sorted(names):
+                raise CaseError(f"preparation.order: a layered bed lists every species once, bottom to top; "
+                                f"got {list(prep.order)}, species are {names}")
+    if case.time.step != "auto":
+        if isinstance(case.time.step, str) or case.time.step <= 0:
+            raise CaseError(f"time.step = {case.time.step!r} is not valid: expected \"auto\" or a time step > 0 in s")
+        tr = case.rayleigh_time(0.0)
+        if case.time.step > tr and not case.time.allow_above_rayleigh:
+            raise CaseError(f"time.step = {case.time.step:.3g} s is {case.time.step / tr:.2f}x the Rayleigh time "
+                            f"{tr:.3g} s of the smallest sphere, above the stability bound; use time.step = \"auto\" "
+                            f"(= {case.time.rayleigh_fraction:g} x Rayleigh time) or a step <= {tr:.3g} s")

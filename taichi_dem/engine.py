@@ -1,0 +1,225 @@
+"""The DEM step on Taichi, launched two ways from the same physics functions.
+
+One step, in order:
+  1. per sphere: half kick with the old forces, drift, grow (swelling), note the skin
+     used, reset its force to gravity and add its wall contacts;
+  2. rebuild the neighbour lists if the skin is used up (or before the first step);
+  3. per listed pair: Hertz-Mindlin force, torque and tangential spring;
+  4. per sphere: half kick with the new forces.
+
+``fused`` runs many steps in one kernel launch on one thread: at a few thousand
+spheres a launch costs more than the physics (MEASUREMENTS.md: 395 us against 38 us
+per step).  ``parallel`` launches one parallel kernel per phase each step, which pays
+at large N.  ``auto`` picks by sphere count (``execution.parallel_above``).
+"""
+
+import numpy as np
+import taichi as ti
+
+from . import integrator
+from .config import Case
+from .contact.model import ContactModel
+from .errors import CapacityError
+from .grid import NeighbourGrid, estimate_capacity
+from .state import ParticleState
+from .swelling import SwellingLaw
+from .walls import Walls
+
+
+def choose_mode(case: Case, count: int) -> str:
+    mode = case.execution.mode
+    if mode == "auto":
+        return "parallel" if count > case.execution.parallel_above else "fused"
+    return mode
+
+
+def capacity_for(case: Case) -> int:
+    if case.contact.neighbour_capacity:
+        return case.contact.neighbour_capacity
+    radii_over_time = [tuple(s.radius_at(t) for s in case.species) for t in (0.0, case.time.soak)]
+    return estimate_capacity(radii_over_time, case.contact.skin_fraction)
+
+
+@ti.data_oriented
+class Engine:
+    """Owns the device state and the step kernels for one case."""
+
+    def __init__(self, case: Case, count: int, capacity: int | None = None):
+        self.case = case
+        self.mode = choose_mode(case, count)
+        self.capacity = capacity or capacity_for(case)
+        self.state = ParticleState(count)
+        self.contact = ContactModel(case)
+        self.grid = NeighbourGrid(self.state, self.capacity, case.contact.skin_fraction, case.box.lower)
+        self.walls = Walls(case.box, self.contact, self.state, self.grid.wall_springs)
+        self.swelling = SwellingLaw(case)
+        self.gravity = ti.Vector(list(case.gravity))
+        self.steps_done = ti.field(ti.i32, shape=())
+
+    # ------------------------------------------------------------ per-sphere phases
+    @ti.func
+    def begin_step(self, i, dt, soak_time, swelling_on):
+        """Phase 1 for sphere i: half kick, drift, grow, skin use, gravity and walls."""
+        integrator.half_kick(self.state, i, dt)
+        integrator.drift(self.state, i, dt)
+        if ti.static(self.swelling.active):
+            if swelling_on != 0:
+                self.swelling.grow(self.state, i, soak_time)
+        self.grid.record_skin_use(i)
+        self.reset_loads(i, dt)
+
+    @ti.func
+    def reset_loads(self, i, dt):
+        """Force = weight plus wall contacts; torque = wall contacts."""
+        self.state.force[i] = self.state.mass[i] * self.gravity
+        self.state.torque[i] = ti.Vector([0.0, 0.0, 0.0])
+        self.walls.add_wall_forces(i, dt)
+
+    @ti.func
+    def accumulate_pair_forces(self, i, dt):
+        """Phase 3 for the half list of sphere i: each listed pair (i, j > i)."""
+        xi = self.state.x[i]
+        ri = self.state.radius[i]
+        si = self.state.species[i]
+        for k in range(self.grid.neighbour_count[i]):
+            j = self.grid.neighbours[i, k]
+            offset = xi - self.state.x[j]
+            distance = offset.norm()
+            rj = self.state.radius[j]
+            overlap = ri + rj - distance
+            if overlap > 0 and distance > 0:
+                n = offset / distance
+                sj = self.state.species[j]
+                radius_eff = ri * rj / (ri + rj)
+                mi = self.state.mass[i]
+                mj = self.state.mass[j]
+                mass_eff = mi * mj / (mi + mj)
+                force, f_t, arm_i, arm_j, spring = self.contact.force(
+                    overlap, n, self.state.v[i] - self.state.v[j], self.state.omega[i], self.state.omega[j],
+                    ri, rj, radius_eff, mass_eff,
+                    self.contact.pair_youngs[si, sj], self.contact.pair_shear[si, sj],
+                    self.contact.pair_beta[si, sj], self.contact.pair_friction[si, sj],
+                    self.grid.springs[i, k], dt)
+                self.grid.springs[i, k] = spring
+                torque_dir = -n.cross(f_t)
+                self.state.force[i] += force
+                self.state.torque[i] += arm_i * torque_dir
+                ti.atomic_add(self.state.force[j], -force)
+                ti.atomic_add(self.state.torque[j], arm_j * torque_dir)
+            else:
+                self.grid.springs[i, k] = ti.Vector([0.0, 0.0, 0.0])
+
+    # ------------------------------------------------------------ fused kernels
+    @ti.kernel
+    def advance_fused(self, steps: ti.i32, soak_start: ti.f64, dt: ti.f64, swelling_on: ti.i32):
+        """Up to ``steps`` steps in one launch, on one thread.  Stops early (before
+        touching state) if a neighbour list would overflow; counts steps done."""
+        ti.loop_config(serialize=True)
+        for s in range(steps):
+            if self.grid.overflow_needed[None] == 0:
+                t = soak_start + (self.steps_done[None] + 1) * dt
+                n = self.state.active[None]
+                for i in range(n):
+                    self.begin_step(i, dt, t, swelling_on)
+                if self.grid.needs_rebuild():
+                    self.grid.rebuild_serial()
+                if self.grid.overflow_needed[None] == 0:
+                    for i in range(n):
+                        self.accumulate_pair_forces(i, dt)
+                    for i in range(n):
+                        integrator.half_kick(self.state, i, dt)
+                    self.steps_done[None] += 1
+
+    @ti.kernel
+    def compute_loads_fused(self):
+        """Forces and torques of the current state without advancing springs."""
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            n = self.state.active[None]
+            for i in range(n):
+                self.reset_loads(i, 0.0)
+            self.grid.rebuild_serial()
+            if self.grid.overflow_needed[None] == 0:
+                for i in range(n):
+                    self.accumulate_pair_forces(i, 0.0)
+
+    # ------------------------------------------------------------ parallel kernels
+    @ti.kernel
+    def begin_steps(self, soak_time: ti.f64, dt: ti.f64, swelling_on: ti.i32):
+        for i in range(self.state.active[None]):
+            self.begin_step(i, dt, soak_time, swelling_on)
+
+    @ti.kernel
+    def reset_all_loads(self, dt: ti.f64):
+        for i in range(self.state.active[None]):
+            self.reset_loads(i, dt)
+
+    @ti.kernel
+    def accumulate_contact_forces(self, dt: ti.f64):
+        for i in range(self.state.active[None]):
+            self.accumulate_pair_forces(i, dt)
+
+    @ti.kernel
+    def finish_steps(self, dt: ti.f64):
+        for i in range(self.state.active[None]):
+            integrator.half_kick(self.state, i, dt)
+
+    def _rebuild_if_needed(self, force: bool = False) -> None:
+        if force or 2.0 * self.grid.skin_used[None] >= self.grid.skin[None]:
+            self.grid.rebuild_parallel()
+            self._raise_on_overflow()
+
+    # ------------------------------------------------------------ host API
+    def compute_loads(self) -> None:
+        """Rebuild the lists and evaluate forces for the current positions (needed
+        before the first step, and after state is loaded or spheres are added)."""
+        if self.mode == "fused":
+            self.compute_loads_fused()
+            self._raise_on_overflow()
+        else:
+            self.reset_all_loads(0.0)
+            self._rebuild_if_needed(force=True)
+            self.accumulate_contact_forces(0.0)
+
+    def advance(self, steps: int, soak_start: float, dt: float, swelling_on: bool,
+                steps_done_before: int = 0) -> None:
+        """Advance ``steps`` steps.  Soaking time of step s (1-based) is
+        soak_start + (steps_done_before + s) dt."""
+        if steps <= 0:
+            return
+        if self.mode == "fused":
+            self.steps_done[None] = steps_done_before
+            self.advance_fused(steps, soak_start, dt, int(swelling_on))
+            self._raise_on_overflow()
+            return
+        for s in range(1, steps + 1):
+            self.begin_steps(soak_start + (steps_done_before + s) * dt, dt, int(swelling_on))
+            self._rebuild_if_needed()
+            self.accumulate_contact_forces(dt)
+            self.finish_steps(dt)
+
+    def _raise_on_overflow(self) -> None:
+        needed = int(self.grid.overflow_needed[None])
+        if needed:
+            raise CapacityError(
+                f"a sphere has {needed} neighbours within reach but the neighbour list holds "
+                f"{self.capacity}; set contact.neighbour_capacity = {int(needed * 1.5) + 1} in the case "
+                f"(or --set contact.neighbour_capacity={int(needed * 1.5) + 1})")
+
+    def load(self, x, v, omega, radius, dry_radius, dry_mass, mass, species, active=None) -> None:
+        self.state.load(x, v, omega, radius, dry_radius, dry_mass, mass, species)
+        self.state.active[None] = self.state.count if active is None else int(active)
+        self.grid.springs.fill(0.0)
+        self.grid.wall_springs.fill(0.0)
+        self.grid.neighbour_count.fill(0)
+        self.grid.skin_used[None] = 1e300
+
+    def contacts(self) -> np.ndarray:
+        """(M, 2) pairs of spheres that overlap now."""
+        pairs, _ = self.grid.pairs()
+        if len(pairs) == 0:
+            return pairs
+        x = self.state.x.to_numpy()
+        r = self.state.radius.to_numpy()
+        d = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
+        return pairs[d < r[pairs[:, 0]] + r[pairs[:, 1]]]

@@ -1,0 +1,267 @@
+"""Neighbour search: a hashed, count-sorted cell grid feeding per-sphere Verlet lists.
+
+Cells have edge  2 r_max + skin  (r_max, skin at build time), so every pair closer
+than r_i + r_j + skin lies in adjacent cells.  Cells are hashed into a table of
+2^k >= 2N buckets, so only occupied cells cost memory and the domain may be open.
+Two cells sharing a bucket only add candidates (the distance test rejects them);
+buckets already visited for a sphere are skipped so no pair is listed twice.
+
+Each sphere i keeps a half list of neighbours j > i with r_i + r_j + skin > |x_i - x_j|
+and the tangential spring of each.  The list stays valid while no sphere has moved
+or grown by more than half the skin since the build:
+    2 max_i (|x_i - x_i,build| + (r_i - r_i,build)) < skin,
+so rebuilds happen only when the skin is used up (radius growth counts).
+A list that would exceed its capacity is never truncated: the needed size is
+recorded, the step is abandoned before any state changes, and the host raises.
+"""
+
+import math
+
+import taichi as ti
+
+from .contact import history
+
+CELL_CLAMP = 1 << 20  # cell indices are clamped to +-2^20: a NaN or runaway position
+# must not become an out-of-range index (that segfaults the CPU backend).
+
+
+def bucket_count_for(n: int) -> int:
+    return max(1024, 1 << math.ceil(math.log2(2 * n)))
+
+
+@ti.data_oriented
+class NeighbourGrid:
+    def __init__(self, state, capacity: int, skin_fraction: float, lower):
+        n = state.count
+        self.state = state
+        self.capacity = capacity
+        self.skin_fraction = skin_fraction
+        self.bucket_count = bucket_count_for(n)
+        self.origin = ti.Vector(list(lower))
+        self.bucket_size = ti.field(ti.i32, shape=self.bucket_count)
+        self.bucket_start = ti.field(ti.i32, shape=self.bucket_count)
+        self.bucket_fill = ti.field(ti.i32, shape=self.bucket_count)
+        self.sphere_bucket = ti.field(ti.i32, shape=n)
+        self.sorted_spheres = ti.field(ti.i32, shape=n)
+        self.neighbour_count = ti.field(ti.i32, shape=n)
+        self.neighbours = ti.field(ti.i32, shape=(n, capacity))
+        self.springs = ti.Vector.field(3, ti.f64, shape=(n, capacity))
+        self.new_count = ti.field(ti.i32, shape=n)
+        self.new_neighbours = ti.field(ti.i32, shape=(n, capacity))
+        self.new_springs = ti.Vector.field(3, ti.f64, shape=(n, capacity))
+        self.wall_springs = ti.Vector.field(3, ti.f64, shape=(n, 6))
+        self.x_at_build = ti.Vector.field(3, ti.f64, shape=n)
+        self.r_at_build = ti.field(ti.f64, shape=n)
+        # Scalars: cell edge and skin of the current lists, skin used since the build,
+        # the largest list length needed when over capacity (0 = fine), rebuild count.
+        self.cell_size = ti.field(ti.f64, shape=())
+        self.skin = ti.field(ti.f64, shape=())
+        self.skin_used = ti.field(ti.f64, shape=())
+        self.overflow_needed = ti.field(ti.i32, shape=())
+        self.rebuild_count = ti.field(ti.i32, shape=())
+        self.skin_used[None] = 1e300  # forces a build before the first step
+
+    # ------------------------------------------------------------ cells
+    @ti.func
+    def cell_of(self, position):
+        c = (position - self.origin) / self.cell_size[None]
+        cell = ti.Vector([0, 0, 0])
+        for d in ti.static(range(3)):
+            value = c[d]
+            if not (value == value):  # NaN
+                value = 0.0
+            cell[d] = ti.cast(ti.floor(ti.math.clamp(value, -CELL_CLAMP, CELL_CLAMP)), ti.i32)
+        return cell
+
+    @ti.func
+    def bucket_of(self, cell):
+        h = (cell[0] * 73856093) ^ (cell[1] * 19349663) ^ (cell[2] * 83492791)
+        return h & (self.bucket_count - 1)
+
+    # ------------------------------------------------------------ rebuild rule
+    @ti.func
+    def needs_rebuild(self) -> ti.i32:
+        return 2.0 * self.skin_used[None] >= self.skin[None]
+
+    @ti.func
+    def record_skin_use(self, i):
+        """Skin used by sphere i since the build: displacement plus radius growth."""
+        used = (self.state.x[i] - self.x_at_build[i]).norm() + (self.state.radius[i] - self.r_at_build[i])
+        if not (used == used):
+            used = 1e300  # NaN: force a rebuild; the guard reports it
+        ti.atomic_max(self.skin_used[None], used)
+
+    # ------------------------------------------------------------ build phases
+    @ti.func
+    def size_cells(self):
+        """Cell edge and skin from the current radii (serial reduction)."""
+        r_max = 0.0
+        r_min = 1e300
+        for i in range(self.state.active[None]):
+            r_max = ti.max(r_max, self.state.radius[i])
+            r_min = ti.min(r_min, self.state.radius[i])
+        self.skin[None] = self.skin_fraction * r_min
+        self.cell_size[None] = 2.0 * r_max + self.skin[None]
+        for b in range(self.bucket_count):
+            self.bucket_size[b] = 0
+            self.bucket_fill[b] = 0
+
+    @ti.func
+    def bin_sphere(self, i):
+        b = self.bucket_of(self.cell_of(self.state.x[i]))
+        self.sphere_bucket[i] = b
+        ti.atomic_add(self.bucket_size[b], 1)
+
+    @ti.func
+    def prefix_sum_buckets(self):
+        total = 0
+        for b in range(self.bucket_count):
+            self.bucket_start[b] = total
+            total += self.bucket_size[b]
+
+    @ti.func
+    def place_sphere(self, i):
+        b = self.sphere_bucket[i]
+        slot = ti.atomic_add(self.bucket_fill[b], 1)
+        self.sorted_spheres[self.bucket_start[b] + slot] = i
+
+    @ti.func
+    def list_neighbours(self, i):
+        """New half list of sphere i, each pair carrying its old spring."""
+        xi = self.state.x[i]
+        ri = self.state.radius[i]
+        skin = self.skin[None]
+        home = self.cell_of(xi)
+        seen = ti.Vector([-1] * 27)
+        count = 0
+        needed = 0
+        old_count = self.neighbour_count[i]
+        visited = 0
+        for dx, dy, dz in ti.ndrange((-1, 2), (-1, 2), (-1, 2)):
+            b = self.bucket_of(home + ti.Vector([dx, dy, dz]))
+            repeat = 0
+            for k in range(visited):
+                if seen[k] == b:
+                    repeat = 1
+            if repeat == 0:
+                seen[visited] = b
+                visited += 1
+                start = self.bucket_start[b]
+                for s in range(self.bucket_size[b]):
+                    j = self.sorted_spheres[start + s]
+                    if j > i:
+                        reach = ri + self.state.radius[j] + skin
+                        if (self.state.x[j] - xi).norm_sqr() < reach * reach:
+                            needed += 1
+                            if count < self.capacity:
+                                self.new_neighbours[i, count] = j
+                                self.new_springs[i, count] = history.carried_spring(
+                                    self.neighbours, self.springs, old_count, i, j)
+                                count += 1
+        self.new_count[i] = count
+        if needed > self.capacity:
+            ti.atomic_max(self.overflow_needed[None], needed)
+
+    @ti.func
+    def commit_list(self, i):
+        count = self.new_count[i]
+        self.neighbour_count[i] = count
+        for k in range(count):
+            self.neighbours[i, k] = self.new_neighbours[i, k]
+            self.springs[i, k] = self.new_springs[i, k]
+        self.x_at_build[i] = self.state.x[i]
+        self.r_at_build[i] = self.state.radius[i]
+
+    @ti.func
+    def rebuild_serial(self):
+        """The whole rebuild on one thread (used inside fused multi-step kernels).
+        Leaves the old lists in place when a list would overflow."""
+        self.size_cells()
+        for i in range(self.state.active[None]):
+            self.bin_sphere(i)
+        self.prefix_sum_buckets()
+        for i in range(self.state.active[None]):
+            self.place_sphere(i)
+        for i in range(self.state.active[None]):
+            self.list_neighbours(i)
+        if self.overflow_needed[None] == 0:
+            for i in range(self.state.active[None]):
+                self.commit_list(i)
+            self.skin_used[None] = 0.0
+            self.rebuild_count[None] += 1
+
+    # ------------------------------------------------------------ parallel rebuild
+    @ti.kernel
+    def size_cells_kernel(self):
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            self.size_cells()
+
+    @ti.kernel
+    def bin_spheres(self):
+        for i in range(self.state.active[None]):
+            self.bin_sphere(i)
+
+    @ti.kernel
+    def prefix_sum_kernel(self):
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            self.prefix_sum_buckets()
+
+    @ti.kernel
+    def place_spheres(self):
+        for i in range(self.state.active[None]):
+            self.place_sphere(i)
+
+    @ti.kernel
+    def list_all_neighbours(self):
+        for i in range(self.state.active[None]):
+            self.list_neighbours(i)
+
+    @ti.kernel
+    def commit_lists(self):
+        for i in range(self.state.active[None]):
+            self.commit_list(i)
+        self.skin_used[None] = 0.0
+        self.rebuild_count[None] += 1
+
+    def rebuild_parallel(self) -> None:
+        """The rebuild as parallel kernels (large beds)."""
+        self.size_cells_kernel()
+        self.bin_spheres()
+        self.prefix_sum_kernel()
+        self.place_spheres()
+        self.list_all_neighbours()
+        if self.overflow_needed[None] == 0:
+            self.commit_lists()
+
+    # ------------------------------------------------------------ host helpers
+    def pairs(self):
+        """numpy (M, 2) array of the listed pairs (i < j) and their springs (M, 3)."""
+        import numpy as np
+
+        counts = self.neighbour_count.to_numpy()
+        nb = self.neighbours.to_numpy()
+        sp = self.springs.to_numpy()
+        mask = np.arange(self.capacity)[None, :] < counts[:, None]
+        i = np.nonzero(mask)[0]
+        return np.stack([i, nb[mask]], axis=1), sp[mask]
+
+
+def estimate_capacity(radii_by_species_over_time, skin_fraction: float) -> int:
+    """Neighbour-list capacity from the radii each species takes over the run
+    (a list of per-species radius tuples, e.g. at the start and end of soaking).
+
+    Spheres of species b with centres within r_a + r_b + skin of a sphere of radius
+    r_a fill at most a dense fraction of that ball's shell; sized for the worst
+    (smallest) neighbour species, with a margin for the heavy overlaps of soft beds.
+    """
+    worst = 1
+    for radii in radii_by_species_over_time:
+        skin = skin_fraction * min(radii)
+        for ra in radii:
+            for rb in radii:
+                reach = ra + rb + skin
+                shell = reach ** 3 - ra ** 3
+                worst = max(worst, math.ceil(0.74 * shell / rb ** 3))
+    return int(1.5 * worst) + 8

@@ -1,0 +1,19 @@
+"""Velocity Verlet for translation and rotation (as LIGGGHTS nve/sphere).
+
+A step is: half kick (v += dt/2 F/m, w += dt/2 T/I), drift (x += dt v), new forces,
+half kick.  Spheres are free to rotate; I = 2/5 m r^2.
+"""
+import taichi as ti
+
+
+@ti.func
+def half_kick(state: ti.template(), i, dt):
+    """v += dt/2 F/m and omega += dt/2 T/I for sphere i."""
+    state.v[i] += 0.5 * dt * state.force[i] / state.mass[i]
+    state.omega[i] += 0.5 * dt * state.torque[i] / state.inertia[i]
+
+
+@ti.func
+def drift(state: ti.template(), i, dt):
+    """x += dt v for sphere i."""
+    state.x[i] += dt * state.v[i]

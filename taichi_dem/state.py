@@ -1,0 +1,56 @@
+"""Per-particle state on Taichi fields, with numpy snapshots for writers and analysis."""
+
+import numpy as np
+import taichi as ti
+
+
+@ti.data_oriented
+class ParticleState:
+    """Every per-particle field: position x, velocity v, angular velocity omega, force,
+    torque, radius, dry radius (before soaking), dry mass, mass, moment of inertia,
+    species.  SI units throughout."""
+
+    def __init__(self, count: int, dtype=ti.f64):
+        if count <= 0:
+            raise ValueError("a state needs at least one particle")
+        self.count = count
+        vec = lambda: ti.Vector.field(3, dtype, shape=count)
+        self.x, self.v, self.omega, self.force, self.torque = vec(), vec(), vec(), vec(), vec()
+        self.radius = ti.field(dtype, shape=count)
+        self.dry_radius = ti.field(dtype, shape=count)
+        self.dry_mass = ti.field(dtype, shape=count)
+        self.mass = ti.field(dtype, shape=count)
+        self.inertia = ti.field(dtype, shape=count)
+        self.species = ti.field(ti.i32, shape=count)
+        # Spheres 0..active-1 take part; the rest wait (a layered bed adds its upper
+        # layers later without a new state).
+        self.active = ti.field(ti.i32, shape=())
+        self.active[None] = count
+
+    def load(self, x, v, omega, radius, dry_radius, dry_mass, mass, species):
+        self.x.from_numpy(np.asarray(x, dtype=np.float64))
+        self.v.from_numpy(np.asarray(v, dtype=np.float64))
+        self.omega.from_numpy(np.asarray(omega, dtype=np.float64))
+        self.radius.from_numpy(np.asarray(radius, dtype=np.float64))
+        self.dry_radius.from_numpy(np.asarray(dry_radius, dtype=np.float64))
+        self.dry_mass.from_numpy(np.asarray(dry_mass, dtype=np.float64))
+        self.mass.from_numpy(np.asarray(mass, dtype=np.float64))
+        self.inertia.from_numpy(0.4 * np.asarray(mass) * np.asarray(radius) ** 2)
+        self.species.from_numpy(np.asarray(species, dtype=np.int32))
+        self.force.fill(0.0)
+        self.torque.fill(0.0)
+
+    @property
+    def active_count(self) -> int:
+        return int(self.active[None])
+
+    def snapshot(self) -> dict:
+        """numpy copies of the active spheres: id (1-based), species, x, v, omega, f,
+        radius, mass, dry_radius, dry_mass."""
+        n = self.active_count
+        fields = {"species": self.species, "x": self.x, "v": self.v, "omega": self.omega,
+                  "f": self.force, "radius": self.radius, "mass": self.mass,
+                  "dry_radius": self.dry_radius, "dry_mass": self.dry_mass}
+        out = {"id": np.arange(1, n + 1, dtype=np.int64)}
+        out.update({name: f.to_numpy()[:n] for name, f in fields.items()})
+        return out
