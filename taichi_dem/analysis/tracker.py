@@ -53,7 +53,8 @@ class IndexTracker:
         for role, name in (("fine", fine), ("coarse", coarse)):
             if name not in self.species_names:
                 raise UserError(f"{source}: the {role} species {name!r} is not one of the species "
-                                f"{self.species_names}; name one of them")
+                                f"{self.species_names}; name one of them (analyze: --fine/--coarse; "
+                                "run.json: analysis.fine/coarse)")
         if fine == coarse:
             raise UserError(f"{source}: fine and coarse are both {fine!r}; name two different species")
         self.fine = self.species_names.index(fine)

@@ -52,3 +52,64 @@ def meta(species_names=("fine", "coarse"), cell_size=0.003, box=((0, 0, 0), (0.1
         "time": {"dt": 4e-4, "end": 20.0, "output_interval": 0.5},
         "frames": 0,
     }
+
+
+def swelling_series(times=(0.0, 0.5, 1.0, 1.5), seed=4):
+    """A mixed bed that swells: radii and heights grow with t, the fines sink a little.
+    Returns ``[(t, snapshot)]``; one preparation frame at t = -0.5 comes first."""
+    rng = np.random.default_rng(seed)
+    x0 = lattice(8, 8, 10, 0.0021) + rng.uniform(-1e-4, 1e-4, size=(640, 3))
+    species = rng.integers(0, 2, len(x0))
+    r0 = np.where(species == 0, 0.001, 0.00105)
+    out = []
+    for t in (-0.5,) + tuple(times):
+        grow = 1.0 + 0.1 * max(t, 0.0)
+        x = x0 * np.array([1.0, 1.0, grow])
+        x[species == 0, 2] -= 0.0004 * max(t, 0.0)
+        snap = snapshot(x, r0 * grow ** 0.5, species)
+        snap["id"] = np.arange(1, len(x) + 1)
+        snap["v"] = np.zeros((len(x), 3))
+        snap["omega"] = np.zeros((len(x), 3))
+        out.append((t, snap))
+    return out
+
+
+BOX = ((0.0, 0.0, 0.0), (8 * 0.0021, 8 * 0.0021, 0.1))
+
+
+def write_run_folder(folder, series, cell_size=0.0012):
+    from taichi_dem.io.run_folder import write_json_atomic
+    from taichi_dem.io.vtk_series import PvdSeries
+
+    folder.mkdir(parents=True, exist_ok=True)
+    pvd = PvdSeries(folder / "particles.pvd")
+    for t, snap in series:
+        pvd.append(t, snap)
+    m = meta(cell_size=cell_size, box=BOX)
+    m["frames"] = len(series)
+    write_json_atomic(folder / "run.json", m)
+    return folder
+
+
+def write_dumps(folder, series, dt=4e-4, t0_step=50000, with_mass=True, multi=False):
+    """One dump file per snapshot (``multi``: all snapshots in one file), timestep =
+    t0_step + t / dt; atoms written in reverse id order to exercise the sort."""
+    from taichi_dem.io.liggghts import write_dump
+
+    folder.mkdir(parents=True, exist_ok=True)
+    snaps = []
+    for t, s in series:
+        cols = {"id": s["id"][::-1], "type": (s["species"] + 1)[::-1]}
+        for k, name in enumerate("xyz"):
+            cols[name] = s["x"][::-1, k]
+        cols["radius"] = s["radius"][::-1]
+        if with_mass:
+            cols["mass"] = s["mass"][::-1]
+        cols["vx"] = np.zeros(len(s["x"]))
+        snaps.append({"timestep": int(round(t0_step + t / dt)), "box": BOX, "columns": cols})
+    if multi:
+        write_dump(folder / "dump_all.liggghts", snaps)
+    else:
+        for snap in snaps:
+            write_dump(folder / f"dump{snap['timestep']}.liggghts", [snap])
+    return folder
