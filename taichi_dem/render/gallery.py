@@ -1,0 +1,51 @@
+"""The gallery in ``renders/`` at the top of the repo: small pictures of the study's
+beds, initial and swollen, named after the case.  Regenerate with::
+
+    taichi-dem gallery runs/mixed_sr2 runs/layered_sr2 --out renders/
+
+Each run gives ``<case>_initial.png``, ``<case>_swollen.png`` and
+``<case>_initial_swollen.png`` (the two side by side), framed alike, front view.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from ..errors import UserError
+from .snapshots import (SnapshotScene, check_opengl, frame_bounds, initial_index, load_snapshot,
+                        save_png, side_by_side, _run_folder)
+
+GALLERY_SIZE = (800, 600)
+
+
+def safe_name(name: str) -> str:
+    """A case name as a file-name stem: letters, digits, '-', '_' only."""
+    return re.sub(r"[^A-Za-z0-9_-]+", "_", name).strip("_") or "run"
+
+
+def render_gallery(run_folders: list, out_dir, size: tuple[int, int] = GALLERY_SIZE,
+                   view: str = "front") -> list[Path]:
+    """Render the initial and the swollen (last) bed of each run into ``out_dir``."""
+    runs = [_run_folder(r) for r in run_folders]  # every folder is checked before any work
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for run in runs:
+        frames = run.frames()
+        if not frames:
+            raise UserError(f"{run.path} lists no frames: nothing to put in the gallery")
+        first, last = initial_index(frames), len(frames) - 1
+        snaps = [load_snapshot(run, first), load_snapshot(run, last)]
+        framing = frame_bounds(snaps, run.meta.get("box"))
+        scene = SnapshotScene(run.meta, size=size, view=view)
+        check_opengl(scene)
+        pictures = []
+        for snap, label in zip(snaps, ("initial", "swollen")):
+            scene.show(snap, framing=framing, label=label)
+            pictures.append(scene.capture())
+        scene.close()
+        stem = safe_name(run.meta.get("case_name") or run.path.name)
+        written += [save_png(pictures[0], out_dir / f"{stem}_initial.png"),
+                    save_png(pictures[1], out_dir / f"{stem}_swollen.png"),
+                    save_png(side_by_side(pictures), out_dir / f"{stem}_initial_swollen.png")]
+    return written

@@ -1,0 +1,64 @@
+"""Charts: PNGs from the run's tables, graceful skips, the index-change formula."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from taichi_dem.errors import UserError
+from taichi_dem.io.run_folder import CsvLog
+from taichi_dem.render import plots
+
+from conftest import random_bed, write_run_folder
+
+
+def is_png_with_content(path) -> bool:
+    image = np.asarray(Image.open(path).convert("L"))
+    return image.shape[0] > 100 and image.std() > 5
+
+
+def test_plot_run_writes_indices_bed_and_diagnostics(bed_run):
+    paths = plots.plot_run(bed_run)
+    assert [p.name for p in paths] == ["indices.png", "bed.png", "diagnostics.png"]
+    assert all(p.parent == bed_run / "plots" and is_png_with_content(p) for p in paths)
+
+
+def test_plot_run_skips_missing_files_and_columns(tmp_path, caplog):
+    run = write_run_folder(tmp_path / "bare", [(0.0, random_bed(10))], indices=False)
+    assert plots.plot_run(run) == []
+    log = CsvLog(run / "indices.csv")
+    for t in (0.0, 1.0):
+        log.append({"t": t, "S": 0.5 + t, "M2": ""})
+    log.close()
+    with caplog.at_level("INFO"):
+        paths = plots.plot_run(run)
+    assert [p.name for p in paths] == ["indices.png"]
+    assert "M1" in caplog.text and "M2" in caplog.text
+
+
+def test_index_change_formula():
+    assert plots.index_change([0, 1, 2], [0.5, 0.6, 0.75]) == pytest.approx(50.0)
+    assert plots.index_change([-1, 0, 2], [9.0, 0.8, 0.4]) == pytest.approx(50.0)  # X_0 at t >= 0
+    assert plots.index_change([0, 1, 2], [0.8, 0.6, np.nan]) == pytest.approx(25.0)
+    assert math.isnan(plots.index_change([0, 1], [0.0, 1.0]))
+    assert math.isnan(plots.index_change([0], [1.0]))
+
+
+def test_plot_comparison_overlays_and_bars(bed_run, two_sphere_run, tmp_path):
+    out = tmp_path / "figs"
+    paths = plots.plot_comparison([bed_run, two_sphere_run], ["SR 2 mixed", "SR 3 mixed"], out)
+    names = sorted(p.name for p in paths)
+    assert names == sorted(["compare_S.png", "compare_M1.png", "compare_M2.png", "compare_vbar_p.png",
+                            "compare_index_change.png"])
+    assert all(is_png_with_content(p) for p in paths)
+    default_labels = plots.plot_comparison([bed_run], None, out)
+    assert default_labels
+
+
+def test_plot_comparison_label_count_and_bad_folder(bed_run, not_a_run, tmp_path):
+    with pytest.raises(UserError, match="labels"):
+        plots.plot_comparison([bed_run], ["a", "b"], tmp_path)
+    with pytest.raises(UserError, match="not a taichi_dem run folder"):
+        plots.plot_comparison([bed_run, not_a_run], None, tmp_path)
