@@ -37,6 +37,13 @@ def column_name(species_name: str) -> str:
     return "cm_" + re.sub(r"[^A-Za-z0-9_]", "_", species_name)
 
 
+def _plain(value):
+    """A Python int or float (numpy scalars print as ``np.float64(...)`` in CSV)."""
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    return float(value)
+
+
 class IndexTracker:
     """Computes the mixing and percolation indices of successive snapshots.
 
@@ -155,6 +162,6 @@ class IndexTracker:
         }
         for k, col in self._species_columns:
             row[col] = centre_of_mass_z(x, mass, species, k)
-        row = {c: row[c] for c in self.columns}
+        row = {c: _plain(row[c]) for c in self.columns}
         self.rows.append(row)
         return row
