@@ -170,7 +170,7 @@ def analyze_command(args) -> int:
 
 @dataclass
 class RunSummary:
-    label: str
+    label: str  # unique per run (a repeated --labels entry gets #1, #2...)
     folder: Path
     csv: Path
     values: dict
@@ -240,7 +240,15 @@ def compare_command(args) -> int:
         raise UserError(f"--labels gives {len(labels)} labels for {len(args.runs)} runs; give one per run")
     runs = [summarise_run(r, lab) for r, lab in zip(args.runs, labels)]
     names = [r.label for r in runs]
-    if not args.labels and len(set(names)) != len(names):  # same folder names: use the paths
+    groups: dict[str, list[RunSummary]] = {}
+    if args.labels:
+        for r in runs:
+            groups.setdefault(r.label, []).append(r)
+        for label, g in groups.items():
+            if len(g) > 1:  # replicates: tell the runs apart in the per-run tables
+                for k, r in enumerate(g, 1):
+                    r.label = r.values["run"] = f"{label}#{k}"
+    elif len(set(names)) != len(names):  # same folder names: use the paths
         for r, path in zip(runs, args.runs):
             r.label = r.values["run"] = str(path)
 
@@ -257,9 +265,6 @@ def compare_command(args) -> int:
             rows.append([a.label, b.label, st.n_a, st.n_b, st.pvalue, we.pvalue])
         _print_table(["run_a", "run_b", "n_a", "n_b", "student_p", "welch_p"], rows)
 
-    groups: dict[str, list[RunSummary]] = {}
-    for r in runs:
-        groups.setdefault(r.label, []).append(r)
     if any(len(g) > 1 for g in groups.values()):
         print()
         print("Replicates (runs sharing a label): mean, std and 95% CI over runs of each run's value:")

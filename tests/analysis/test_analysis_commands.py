@@ -146,8 +146,10 @@ def test_compare_prints_changes_and_p_values(tmp_path, capsys):
     assert table["vbar_p_count"][0] == 5
     assert table["vbar_p_mean"][2] > 0 > table["vbar_p_mean"][0]
     # the pair A (sinking fines) / B (rising fines) differs clearly
-    line = [l for l in out.splitlines() if l.startswith("A ") and " B " in l][0]
+    assert table["run"] == ["A#1", "A#2", "B"]
+    line = [l for l in out.splitlines() if l.startswith("A#1 ") and " B " in l][0]
     assert float(line.split()[-2]) < 1e-3
+    assert "A#2" in out and "vbar_p_mean     2" in out
 
 
 def test_compare_plot_calls_the_renderer_or_says_it_is_unavailable(tmp_path, series, capsys, monkeypatch):
