@@ -9,6 +9,7 @@ import copy
 import dataclasses
 import math
 import tomllib
+import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -247,7 +248,7 @@ def rayleigh_time(radius: float, material: Material) -> float:
 # ---------------------------------------------------------------- generic builder
 def _type_name(tp) -> str:
     origin = typing.get_origin(tp)
-    if origin is typing.Union or str(origin) == "types.UnionType":
+    if origin is typing.Union or origin is types.UnionType:
         return " or ".join(_type_name(a) for a in typing.get_args(tp) if a is not type(None))
     if origin in (tuple, list):
         return "a list"
@@ -262,7 +263,7 @@ def _coerce(value, tp, path: str):
     """Convert TOML data to the annotated type, or raise CaseError naming the path."""
     origin = typing.get_origin(tp)
     args = typing.get_args(tp)
-    if origin is typing.Union or str(origin) == "types.UnionType":
+    if origin is typing.Union or origin is types.UnionType:
         errors = []
         for a in args:
             if a is type(None):

@@ -104,8 +104,8 @@ class Engine:
                 torque_dir = -n.cross(f_t)
                 self.state.force[i] += force
                 self.state.torque[i] += arm_i * torque_dir
-                ti.atomic_add(self.state.force[j], -force)
-                ti.atomic_add(self.state.torque[j], arm_j * torque_dir)
+                self.state.force[j] -= force
+                self.state.torque[j] += arm_j * torque_dir
             else:
                 self.grid.springs[i, k] = ti.Vector([0.0, 0.0, 0.0])
 

@@ -40,6 +40,35 @@ class ParticleState:
         self.force.fill(0.0)
         self.torque.fill(0.0)
 
+    @ti.kernel
+    def _write_range(self, start: ti.i32, x: ti.types.ndarray(), radius: ti.types.ndarray(),
+                     mass: ti.types.ndarray(), species: ti.types.ndarray()):
+        for k in range(x.shape[0]):
+            i = start + k
+            for d in ti.static(range(3)):
+                self.x[i][d] = x[k, d]
+            self.v[i] = ti.Vector([0.0, 0.0, 0.0])
+            self.omega[i] = ti.Vector([0.0, 0.0, 0.0])
+            self.radius[i] = radius[k]
+            self.dry_radius[i] = radius[k]
+            self.dry_mass[i] = mass[k]
+            self.mass[i] = mass[k]
+            self.inertia[i] = 0.4 * mass[k] * radius[k] * radius[k]
+            self.species[i] = species[k]
+
+    def append(self, x, radius, mass, species) -> None:
+        """Activate more spheres at rest (dry), after the active ones; the state of the
+        spheres already active (and their contact history) is untouched."""
+        start = self.active_count
+        n = len(radius)
+        if start + n > self.count:
+            raise ValueError(f"state holds {self.count} spheres; cannot add {n} to {start}")
+        self._write_range(start, np.ascontiguousarray(x, dtype=np.float64),
+                          np.ascontiguousarray(radius, dtype=np.float64),
+                          np.ascontiguousarray(mass, dtype=np.float64),
+                          np.ascontiguousarray(species, dtype=np.int32))
+        self.active[None] = start + n
+
     @property
     def active_count(self) -> int:
         return int(self.active[None])

@@ -1,0 +1,107 @@
+"""Stability guard: bed measures at each output, and the checks that stop a runaway.
+
+Checks, each with what failed, when, the likely cause and the fix:
+- non-finite positions, velocities, angular velocities or radii;
+- a sphere centre beyond a wall the box has (it went through the wall);
+- an overlap above ``MAX_OVERLAP_RATIO`` times the smaller radius of the pair.  These
+  spheres are very soft: in LIGGGHTS runs of the SR 2 bed the largest overlaps come
+  close to the radius itself with no instability, so the bound sits above that;
+- kinetic energy above ``ENERGY_GROWTH`` times the energy the bed could gain honestly
+  (its kinetic energy when the guard started plus the work gravity could do if every
+  sphere fell the box height).
+The guard exists for runaways, not to police a dense soft bed.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import StabilityError
+from .packing import kinetic_energy
+
+MAX_OVERLAP_RATIO = 1.5
+ENERGY_GROWTH = 10.0
+
+
+def wall_overlaps(snapshot: dict, box) -> np.ndarray:
+    """Per sphere, the largest overlap with a wall the box has (m, <= 0 if none)."""
+    x, r = snapshot["x"], snapshot["radius"]
+    worst = np.full(len(r), -np.inf)
+    for name in box.walls:
+        axis = "xyz".index(name[0])
+        if name[1] == "-":
+            distance = x[:, axis] - box.lower[axis]
+        else:
+            distance = box.upper[axis] - x[:, axis]
+        worst = np.maximum(worst, r - distance)
+    return worst
+
+
+def measure(snapshot: dict, contacts: np.ndarray, box) -> dict:
+    """Bed measures: kinetic energy, contact count, overlap ratios, height, top speed."""
+    x, r = snapshot["x"], snapshot["radius"]
+    if len(contacts):
+        i, j = contacts[:, 0], contacts[:, 1]
+        overlap = r[i] + r[j] - np.linalg.norm(x[i] - x[j], axis=1)
+        ratio = overlap / np.minimum(r[i], r[j])
+    else:
+        ratio = np.zeros(0)
+    walls = wall_overlaps(snapshot, box) / r
+    wall_ratio = walls[walls > 0]
+    all_ratios = np.concatenate([ratio, wall_ratio])
+    speed = np.linalg.norm(snapshot["v"], axis=1)
+    top = x[:, 2] + r
+    return {
+        "kinetic_energy": kinetic_energy(snapshot),
+        "contact_count": int(len(contacts)),
+        "wall_contact_count": int(len(wall_ratio)),
+        "max_overlap_ratio": float(all_ratios.max()) if len(all_ratios) else 0.0,
+        "mean_overlap_ratio": float(all_ratios.mean()) if len(all_ratios) else 0.0,
+        "bed_height": float(np.percentile(top, 99) - box.lower[2]) if len(top) else 0.0,
+        "max_speed": float(speed.max()) if len(speed) else 0.0,
+    }
+
+
+class StabilityGuard:
+    """Checks a snapshot; raises StabilityError naming what failed and the fix."""
+
+    def __init__(self, case, snapshot: dict):
+        self.case = case
+        self.box = case.box
+        g = float(np.linalg.norm(case.gravity))
+        height = self.box.size[2]
+        self.energy_budget = kinetic_energy(snapshot) + float(snapshot["mass"].sum()) * g * height
+        self.energy_floor = 1e-12
+
+    def advice(self, dt: float, rayleigh_time: float) -> str:
+        ratio = dt / rayleigh_time
+        if ratio > self.case.time.rayleigh_fraction * 1.0001:
+            return (f"likely cause: time step {dt:.3g} s is {ratio:.2f}x the Rayleigh time {rayleigh_time:.3g} s "
+                    f"of the smallest sphere; use time.step = \"auto\" ({self.case.time.rayleigh_fraction:g} x Rayleigh time) "
+                    "or a smaller step")
+        return (f"time step {dt:.3g} s is {ratio:.2f}x the Rayleigh time {rayleigh_time:.3g} s; "
+                "likely cause: spheres created overlapping (explicit particles) or a load the contact stiffness "
+                "cannot carry; check the initial positions and materials, or lower time.rayleigh_fraction")
+
+    def check(self, snapshot: dict, measures: dict, time: float, step: int, dt: float, rayleigh_time: float) -> None:
+        when = f"at t = {time:.6g} s (step {step})"
+        for name in ("x", "v", "omega", "radius"):
+            bad = ~np.isfinite(snapshot[name]).reshape(len(snapshot[name]), -1).all(axis=1)
+            if bad.any():
+                k = int(np.argmax(bad))
+                raise StabilityError(f"{when}: sphere id {snapshot['id'][k]} has a non-finite {name} "
+                                     f"({int(bad.sum())} spheres in all); {self.advice(dt, rayleigh_time)}")
+        walls = wall_overlaps(snapshot, self.box)
+        escaped = walls > snapshot["radius"]
+        if escaped.any():
+            k = int(np.argmax(escaped))
+            raise StabilityError(f"{when}: sphere id {snapshot['id'][k]} left the box (its centre is "
+                                 f"{walls[k] - snapshot['radius'][k]:.3g} m beyond a wall; {int(escaped.sum())} in all); "
+                                 f"{self.advice(dt, rayleigh_time)}")
+        if measures["max_overlap_ratio"] > MAX_OVERLAP_RATIO:
+            raise StabilityError(f"{when}: an overlap reached {measures['max_overlap_ratio']:.2f}x the smaller radius "
+                                 f"of its pair (limit {MAX_OVERLAP_RATIO}); {self.advice(dt, rayleigh_time)}")
+        limit = ENERGY_GROWTH * max(self.energy_budget, self.energy_floor)
+        if measures["kinetic_energy"] > limit:
+            raise StabilityError(f"{when}: kinetic energy {measures['kinetic_energy']:.3g} J exceeds {ENERGY_GROWTH:g}x "
+                                 f"what the bed can gain from gravity and its start ({limit:.3g} J): energy is growing "
+                                 f"without bound; {self.advice(dt, rayleigh_time)}")

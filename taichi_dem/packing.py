@@ -1,0 +1,111 @@
+"""Bed preparation: random non-overlapping generation (seeded) and the settling recipe.
+
+Generation is random sequential addition: spheres, largest first, are placed one by
+one at uniformly random positions in a column of the box and rejected if they overlap
+a sphere already placed.  The column spans the box's cross-section and is tall enough
+for the spheres to occupy ``preparation.generation_solid_fraction`` of it (0.2 by
+default; random sequential addition jams near 0.38).  Species drawn together are
+interleaved at random (a mixed bed); a layered bed generates and settles each species
+in ``preparation.order`` in turn, each above the bed below.
+
+Settling runs the engine with swelling off until the bed is at rest:
+    kinetic energy (translational + rotational) < rest_kinetic_energy_ratio * M |g| d_mean,
+M the bed's mass and d_mean its mean diameter, i.e. a mean speed far below that of a
+sphere falling through its own diameter.  It is checked every ``check_interval`` after
+``min_time``; not reached within ``max_time`` is an error naming both options.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import UserError
+
+MAX_ATTEMPTS_PER_SPHERE = 2000
+
+
+def random_positions(radii: np.ndarray, lower, upper, rng: np.random.Generator,
+                     existing_x: np.ndarray | None = None, existing_r: np.ndarray | None = None) -> np.ndarray:
+    """Positions for spheres of ``radii`` inside [lower, upper] (each sphere wholly
+    inside), not overlapping each other or the ``existing`` spheres.  Larger spheres
+    are placed first.  Raises UserError when the region is too full."""
+    lower = np.asarray(lower, float)
+    upper = np.asarray(upper, float)
+    radii = np.asarray(radii, float)
+    r_max = float(max(radii.max(), existing_r.max() if existing_r is not None and len(existing_r) else 0.0))
+    cell = 2.0 * r_max
+    buckets: dict[tuple[int, int, int], list[int]] = {}
+    placed_x: list[np.ndarray] = []
+    placed_r: list[float] = []
+
+    def key(p):
+        return tuple(np.floor((p - lower) / cell).astype(int))
+
+    def add(p, r):
+        placed_x.append(p)
+        placed_r.append(r)
+        buckets.setdefault(key(p), []).append(len(placed_x) - 1)
+
+    if existing_x is not None:
+        for p, r in zip(existing_x, existing_r):
+            add(np.asarray(p, float), float(r))
+    first_new = len(placed_x)
+    order = np.argsort(-radii, kind="stable")
+    out = np.zeros((len(radii), 3))
+    offsets = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)]
+    for idx in order:
+        r = radii[idx]
+        lo, hi = lower + r, upper - r
+        if np.any(hi < lo):
+            raise UserError(f"a sphere of radius {r:g} m does not fit in the generation region; enlarge the box")
+        for _attempt in range(MAX_ATTEMPTS_PER_SPHERE):
+            p = lo + rng.random(3) * (hi - lo)
+            k = key(p)
+            clear = True
+            for dx, dy, dz in offsets:
+                for j in buckets.get((k[0] + dx, k[1] + dy, k[2] + dz), ()):
+                    reach = r + placed_r[j]
+                    d = p - placed_x[j]
+                    if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < reach * reach:
+                        clear = False
+                        break
+                if not clear:
+                    break
+            if clear:
+                add(p, r)
+                out[idx] = p
+                break
+        else:
+            raise UserError(
+                f"could not place sphere {len(placed_x) - first_new + 1} of {len(radii)} without overlap in the "
+                f"generation region {lower.tolist()} to {upper.tolist()}; lower "
+                "preparation.generation_solid_fraction or enlarge the box")
+    return out
+
+
+def generation_region(case, radii: np.ndarray, floor_z: float):
+    """Column over the box's cross-section from floor_z, tall enough for the spheres to
+    fill ``generation_solid_fraction`` of it (capped at the box top)."""
+    lower = np.array(case.box.lower, float)
+    upper = np.array(case.box.upper, float)
+    area = (upper[0] - lower[0]) * (upper[1] - lower[1])
+    solid = float(np.sum(4.0 / 3.0 * math.pi * radii ** 3))
+    height = solid / (area * case.preparation.generation_solid_fraction) + 2.0 * radii.max()
+    top = min(upper[2], floor_z + height)
+    return np.array([lower[0], lower[1], floor_z]), np.array([upper[0], upper[1], top])
+
+
+def rest_energy_scale(mass: np.ndarray, radius: np.ndarray, gravity) -> float:
+    """M |g| d_mean (J): the energy scale the settling criterion compares with."""
+    g = float(np.linalg.norm(gravity))
+    return float(mass.sum()) * max(g, 1e-12) * 2.0 * float(radius.mean())
+
+
+def kinetic_energy(snapshot: dict) -> float:
+    """Translational plus rotational kinetic energy (J)."""
+    m = snapshot["mass"]
+    r = snapshot["radius"]
+    trans = 0.5 * np.sum(m * np.einsum("ij,ij->i", snapshot["v"], snapshot["v"]))
+    rot = 0.5 * np.sum(0.4 * m * r ** 2 * np.einsum("ij,ij->i", snapshot["omega"], snapshot["omega"]))
+    return float(trans + rot)
