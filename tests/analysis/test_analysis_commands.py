@@ -169,3 +169,38 @@ def test_compare_plot_calls_the_renderer_or_says_it_is_unavailable(tmp_path, ser
     monkeypatch.setitem(sys.modules, "taichi_dem.render.plots", None)
     err = errors(capsys, ["compare", str(run), "--plot", str(tmp_path / "plots")])
     assert "plotting is unavailable" in err
+
+
+def test_compare_plot_with_the_real_renderer(tmp_path, series, capsys):
+    pytest.importorskip("taichi_dem.render.plots")
+    run = write_run_folder(tmp_path / "run", series)
+    write_and_analyze(run)
+    assert main(["compare", str(run), "--plot", str(tmp_path / "plots")]) == 0
+    written = [l.split()[-1] for l in capsys.readouterr().out.splitlines() if l.startswith("wrote ")
+               and l.endswith(".png")]
+    assert written and all((tmp_path / "plots").joinpath(p.split("/")[-1]).is_file() for p in written)
+
+
+def test_runs_without_soaking_frames_or_indices_columns(tmp_path, series, capsys):
+    prep_only = write_run_folder(tmp_path / "prep", series[:1])
+    err = errors(capsys, ["analyze", str(prep_only)])
+    assert "lists no frame at t >= 0" in err
+    bare = write_run_folder(tmp_path / "bare", series)
+    (bare / "particles.pvd").unlink()
+    err = errors(capsys, ["analyze", str(bare)])
+    assert "has no particles.pvd" in err
+    (bare / "indices.csv").write_text("t,S\n0,1\n")
+    err = errors(capsys, ["compare", str(bare)])
+    assert "indices.csv lacks the column M1, M2, vbar_p" in err
+
+
+def test_engine_contact_list_gives_the_same_row_as_the_k_d_tree(series):
+    from analysis_beds import meta
+    from taichi_dem.analysis import IndexTracker, find_contacts
+
+    t, snap = series[2]
+    a = IndexTracker.from_meta(meta(cell_size=0.0012)).add(t, snap["x"], snap["radius"], snap["mass"], snap["species"])
+    pairs = find_contacts(snap["x"], snap["radius"])[:, ::-1]  # reversed order, as an engine might
+    b = IndexTracker.from_meta(meta(cell_size=0.0012)).add(t, snap["x"], snap["radius"], snap["mass"],
+                                                           snap["species"], contacts=pairs)
+    assert a == b
