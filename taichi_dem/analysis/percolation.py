@@ -12,7 +12,7 @@ of soaking, so t is the soaking time); the subscript 0 marks reference values.
 
 Bed height: the sphere tops z + r, not the single highest (one sphere bouncing off
 the bed would set it), but the 99th percentile (numpy's linear interpolation) over all
-spheres: up to 1% of the spheres may fly above the bed without moving it.  For a bed of
+spheres: fewer than 1% of the spheres flying above the bed do not move it.  For a bed of
 uniform density the tops spread evenly over its depth, so H lies about 1% of the depth
 below the highest tops; the bias is a fixed fraction and cancels nearly out of
 vbar_p = D_p / (H - H0).  Measured from the box floor (lower z of the box), or from
@@ -20,8 +20,8 @@ z = 0 without a box.
 
 Edge cases (NaN): a species with no sphere or no mass has no centre of mass; at t = 0
 v_p and v_b are 0/0; v_b = 0 (a bed that has not risen) leaves vbar_p undefined.
-Sign: negative vbar_p means the fines' centre of mass falls relative to the coarse
-one (a mixed bed segregating).  Positive: it rises; in a layered bed (fines on top) the
+Sign (a rising bed, v_b > 0): negative vbar_p means the fines' centre of mass falls
+relative to the coarse one (a mixed bed segregating).  Positive: it rises; in a layered bed (fines on top) the
 swelling bed stretches the distance between the two centres faster than percolation
 closes it, and stronger percolation gives a smaller positive value.
 """

@@ -164,8 +164,8 @@ def table_from_run_folder(path: str | Path, **options) -> Table:
 
 def table_from_pvd(pvd: str | Path, species_map: dict[int, str] | None = None,
                    box: Box | None = None, **options) -> Table:
-    """The table of a ``.pvd`` series.  With a run.json beside it, as a run folder
-    (``species_map`` then renames nothing and must be None).  Without, ``species_map``
+    """The table of a ``.pvd`` series.  With a run.json beside it and no ``species_map``,
+    as a run folder.  Otherwise ``species_map``
     maps the frames' ``type`` array (species + 1) to names; the box defaults to the
     spheres' bounding box in the final frame and the cell size to its largest radius."""
     pvd = Path(pvd)
