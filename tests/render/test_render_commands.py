@@ -47,7 +47,7 @@ def test_gallery_names_pictures_after_the_case(bed_run, two_sphere_run, tmp_path
     assert image.shape == (150, 200, 3)
 
 
-ALL_COMMANDS = [["render"], ["render", "--all"], ["animate"], ["plot"],
+ALL_COMMANDS = [["render"], ["render", "--all"], ["animate"], ["view"], ["export-html"], ["plot"],
                 ["gallery"]]
 
 
