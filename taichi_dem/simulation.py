@@ -44,6 +44,9 @@ class Simulation:
         self.preparation_time = 0.0  # simulated settling time (s)
         self.rng = np.random.default_rng(self.case.seed)
         self._guard = None
+        if self.case.preparation.method == "explicit":
+            self._load_explicit()  # nothing to prepare: the bed is given
+            self.prepared = True
 
     # ------------------------------------------------------------ preparation
     def prepare(self, frame_writer=None) -> None:
@@ -51,7 +54,7 @@ class Simulation:
         particles.  The soaking clock is 0 afterwards."""
         case = self.case
         if case.preparation.method == "explicit":
-            self._load_explicit()
+            self._load_explicit()  # back to the given particles
         else:
             groups = ([list(range(len(case.species)))] if case.preparation.method == "mixed"
                       else [[case.species_index(name)] for name in case.preparation.order])

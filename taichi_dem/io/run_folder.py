@@ -61,8 +61,8 @@ class CsvLog:
 def _fmt(value):
     if value is None:
         return ""
-    if isinstance(value, float):
-        return repr(value)
+    if isinstance(value, float):  # np.float64 is a float too: write the plain number
+        return repr(float(value))
     try:
         import numpy as np
 

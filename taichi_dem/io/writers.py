@@ -45,7 +45,7 @@ class IndexWriter:
         from ..analysis import IndexTracker
 
         self.tracker = IndexTracker.from_meta(meta)
-        self.log = CsvLog(path)
+        self.log = CsvLog(path, columns=self.tracker.columns)
 
     def write(self, time, snapshot, row):
         values = self.tracker.add(time, snapshot["x"], snapshot["radius"], snapshot["mass"],
