@@ -16,7 +16,7 @@ from taichi_dem.cli import main
 from taichi_dem.errors import UserError
 from taichi_dem.render import html_export, palette
 
-from conftest import random_bed, write_run_folder
+from render_runs import random_bed, write_run_folder
 
 CHROMIUM = next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome")
                  if shutil.which(n)), None)

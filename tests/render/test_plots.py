@@ -11,7 +11,7 @@ from taichi_dem.errors import UserError
 from taichi_dem.io.run_folder import CsvLog
 from taichi_dem.render import plots
 
-from conftest import random_bed, write_run_folder
+from render_runs import random_bed, write_run_folder
 
 
 def is_png_with_content(path) -> bool:

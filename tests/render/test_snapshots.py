@@ -10,7 +10,7 @@ from taichi_dem.errors import UserError
 from taichi_dem.io.run_folder import RunFolder
 from taichi_dem.render import palette, snapshots
 
-from conftest import random_bed, snapshot, write_run_folder
+from render_runs import random_bed, snapshot, write_run_folder
 
 SIZE = (400, 300)
 CENTRES = np.array([[0.03, 0.05, 0.02], [0.07, 0.05, 0.05]])
