@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import UserError
 from .snapshots import (SnapshotScene, check_opengl, frame_bounds, initial_index,
-                        load_snapshot, save_png, _run_folder)
+                        load_snapshot, save_png, open_run)
 
 log = logging.getLogger(__name__)
 
@@ -29,7 +29,7 @@ def render_frames(run_folder, out_dir: str | Path | None = None, view: str = "is
     """Render every ``every``-th frame to ``out_dir/frame_NNNNNN.png`` (default
     ``images/animation/`` in the run folder).  ``on_frame(pixels, t)`` is called with
     each picture.  Returns the PNG paths."""
-    run = _run_folder(run_folder)
+    run = open_run(run_folder)
     frames = run.frames()
     if not frames:
         raise UserError(f"{run.path} lists no frames: nothing to render")
@@ -90,7 +90,7 @@ def animate(run_folder, gif: bool = True, mp4: bool = False, fps: float = 4.0, v
             size: tuple[int, int] = (800, 600), every: int = 1) -> list[Path]:
     """PNG frames in ``images/animation/`` plus ``images/animation.gif`` and/or
     ``images/animation.mp4``.  Returns every path written."""
-    run = _run_folder(run_folder)
+    run = open_run(run_folder)
     if fps <= 0:
         raise UserError(f"--fps must be positive, not {fps}")
     pictures: list[np.ndarray] = []

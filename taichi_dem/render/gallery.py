@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..errors import UserError
 from .snapshots import (SnapshotScene, check_opengl, frame_bounds, initial_index, load_snapshot,
-                        save_png, side_by_side, _run_folder)
+                        save_png, side_by_side, open_run)
 
 GALLERY_SIZE = (800, 600)
 
@@ -26,7 +26,7 @@ def safe_name(name: str) -> str:
 def render_gallery(run_folders: list, out_dir, size: tuple[int, int] = GALLERY_SIZE,
                    view: str = "front") -> list[Path]:
     """Render the initial and the swollen (last) bed of each run into ``out_dir``."""
-    runs = [_run_folder(r) for r in run_folders]  # every folder is checked before any work
+    runs = [open_run(r) for r in run_folders]  # every folder is checked before any work
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []

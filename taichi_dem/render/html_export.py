@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import UserError
 from . import palette
-from .snapshots import _run_folder, frame_bounds, load_snapshot
+from .snapshots import open_run, frame_bounds, load_snapshot
 
 log = logging.getLogger(__name__)
 
@@ -79,7 +79,7 @@ def _script_json(value) -> str:
 def export_html(run_folder, out: str | Path | None = None, max_frames: int = 60,
                 max_bytes: float = 100e6) -> Path:
     """Write the viewer of ``run_folder`` to ``out`` (default ``RUN/view.html``)."""
-    run = _run_folder(run_folder)
+    run = open_run(run_folder)
     frames = run.frames()
     if not frames:
         raise UserError(f"{run.path} lists no frames: nothing to show")

@@ -14,7 +14,7 @@ from collections import OrderedDict
 from pathlib import Path
 
 from ..errors import UserError
-from .snapshots import (SnapshotScene, _run_folder, _vtk, check_opengl, format_time,
+from .snapshots import (SnapshotScene, open_run, _vtk, check_opengl, format_time,
                         load_snapshot)
 from .animation import common_framing
 
@@ -62,7 +62,7 @@ def open_view(run_folder, view: str = "iso", screenshot: str | Path | None = Non
 
     ``screenshot``: save the window to this PNG once it is drawn, then close (used by
     the tests under Xvfb)."""
-    run = _run_folder(run_folder)
+    run = open_run(run_folder)
     frames = run.frames()
     if not frames:
         raise UserError(f"{run.path} lists no frames: nothing to show")

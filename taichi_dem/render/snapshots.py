@@ -292,7 +292,6 @@ class SnapshotScene:
         legend.BorderOff()
         legend.GetEntryTextProperty().SetColor(*palette.TEXT_RGB)
         legend.GetEntryTextProperty().SetFontSize(font)
-        legend.GetEntryTextProperty().SetFontSize(font)
         height = min(0.06 * len(species), 0.4)
         legend.GetPositionCoordinate().SetCoordinateSystemToNormalizedViewport()
         legend.GetPositionCoordinate().SetValue(0.70, 0.975 - height)
@@ -473,7 +472,8 @@ def save_png(pixels: np.ndarray, path: str | Path) -> Path:
 
 
 # ----------------------------------------------------------------------------- run folders
-def _run_folder(run_folder):
+def open_run(run_folder):
+    """A RunFolder for a path (UserError when it is not one), or the RunFolder given."""
     from ..io.run_folder import RunFolder
 
     return run_folder if isinstance(run_folder, RunFolder) else RunFolder(run_folder)
@@ -512,7 +512,7 @@ def render_frame(run_folder, index: int, out_path: str | Path | None = None, vie
     """Render frame ``index`` (negative counts from the end) of a run folder to PNG.
 
     Default ``out_path``: ``images/frame_NNNNNN_<view>.png`` in the run folder."""
-    run = _run_folder(run_folder)
+    run = open_run(run_folder)
     index = normalise_index(index, len(run.frames()), run.path)
     snap = load_snapshot(run, index)
     if out_path is None:
@@ -536,7 +536,7 @@ def render_defaults(run_folder, size: tuple[int, int] = DEFAULT_SIZE, view: str 
     t >= 0), ``final.png`` (last frame) and ``initial_final.png``, the two side by
     side framed alike.  Returns the paths written; a run with no frame yet gets none
     (logged), a run with one frame gets that frame as both."""
-    run = _run_folder(run_folder)
+    run = open_run(run_folder)
     frames = run.frames() if run.pvd.is_file() else []
     if not frames:
         log.warning("render: %s has no frame yet; no picture made", run.path)

@@ -69,3 +69,16 @@ def test_missing_folder_and_bad_options(bed_run, tmp_path, capsys):
     assert "WIDTHxHEIGHT" in capsys.readouterr().err
     assert main(["animate", str(bed_run), "--fps", "0"]) == 2
     assert "--fps" in capsys.readouterr().err
+
+
+def test_mp4_needs_imageio_ffmpeg_or_says_so(bed_run, monkeypatch, capsys):
+    import importlib.util
+    import sys
+
+    if importlib.util.find_spec("imageio_ffmpeg") is not None:
+        assert main(["animate", str(bed_run), "--mp4", "--size", "161x121"]) == 0  # odd size padded
+        assert (bed_run / "images" / "animation.mp4").stat().st_size > 1000
+        assert not (bed_run / "images" / "animation.gif").exists()
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
+    assert main(["animate", str(bed_run), "--mp4", "--size", "160x120"]) == 2
+    assert "imageio" in capsys.readouterr().err
