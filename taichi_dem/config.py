@@ -118,9 +118,9 @@ class Preparation:
     # Generation: spheres are placed at random without overlap in a column of the
     # box whose solid fraction is this (random sequential addition jams near 0.38).
     generation_solid_fraction: float = field(default=0.2, metadata={"check": _check(lambda v: 0 < v <= 0.35, "a solid fraction in (0, 0.35]")})
-    # Settling is over when the kinetic energy falls below this fraction of the
-    # bed's potential-energy scale  M |g| d_mean  (checked every check_interval).
-    rest_kinetic_energy_ratio: float = field(default=1e-6, metadata={"check": _check(_positive, "a ratio > 0")})
+    # Settling is over when the translational kinetic energy falls below this fraction
+    # of the bed's energy scale  M |g| d_mean  (checked every check_interval).
+    rest_kinetic_energy_ratio: float = field(default=1e-5, metadata={"check": _check(_positive, "a ratio > 0")})
     check_interval: float = field(default=0.05, metadata={"check": _check(_positive, "a time > 0 in s")})
     max_time: float = field(default=10.0, metadata={"check": _check(_positive, "a time > 0 in s")})
     min_time: float = field(default=0.2, metadata={"check": _check(_non_negative, "a time >= 0 in s")})

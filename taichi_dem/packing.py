@@ -9,9 +9,11 @@ interleaved at random (a mixed bed); a layered bed generates and settles each sp
 in ``preparation.order`` in turn, each above the bed below.
 
 Settling runs the engine with swelling off until the bed is at rest:
-    kinetic energy (translational + rotational) < rest_kinetic_energy_ratio * M |g| d_mean,
-M the bed's mass and d_mean its mean diameter, i.e. a mean speed far below that of a
-sphere falling through its own diameter.  It is checked every ``check_interval`` after
+    translational kinetic energy < rest_kinetic_energy_ratio * M |g| d_mean,
+M the bed's mass and d_mean its mean diameter: with the default 1e-5 the rms speed is
+below sqrt(2e-5 |g| d_mean), about 1 mm/s for 2-4 mm spheres.  Rotation is left out:
+the model has no rolling or twisting resistance, so a sphere spinning in place keeps
+its spin indefinitely, and that is no motion of the bed.  It is checked every ``check_interval`` after
 ``min_time``; not reached within ``max_time`` is an error naming both options.
 """
 from __future__ import annotations
@@ -100,6 +102,11 @@ def rest_energy_scale(mass: np.ndarray, radius: np.ndarray, gravity) -> float:
     """M |g| d_mean (J): the energy scale the settling criterion compares with."""
     g = float(np.linalg.norm(gravity))
     return float(mass.sum()) * max(g, 1e-12) * 2.0 * float(radius.mean())
+
+
+def translational_kinetic_energy(snapshot: dict) -> float:
+    """sum 1/2 m v^2 (J): the settling criterion's measure."""
+    return float(0.5 * np.sum(snapshot["mass"] * np.einsum("ij,ij->i", snapshot["v"], snapshot["v"])))
 
 
 def kinetic_energy(snapshot: dict) -> float:

@@ -114,7 +114,7 @@ class Simulation:
     def _settle(self, frame_writer=None) -> None:
         """Run with swelling off until the kinetic energy criterion holds (packing.py)."""
         from .guard import StabilityGuard, measure
-        from .packing import kinetic_energy, rest_energy_scale
+        from .packing import rest_energy_scale, translational_kinetic_energy
 
         prep = self.case.preparation
         chunk = max(1, int(round(prep.check_interval / self.dt)))
@@ -127,7 +127,7 @@ class Simulation:
             elapsed += chunk * self.dt
             self.preparation_time += chunk * self.dt
             snap = self.engine.state.snapshot()
-            ke = kinetic_energy(snap)
+            ke = translational_kinetic_energy(snap)
             guard.check(snap, measure(snap, self.engine.contacts(), self.case.box), -1.0, 0, self.dt,
                         self.case.rayleigh_time(0.0))
             if elapsed >= prep.min_time and ke < prep.rest_kinetic_energy_ratio * scale:

@@ -58,6 +58,10 @@ class IndexWriter:
 
 
 def index_writer_or_none(path: Path, meta: dict):
+    """The index writer, or None where indices mean nothing (a single species)."""
+    if len(meta["species"]) < 2:
+        logging.getLogger("taichi_dem").info("one species: no mixing indices to write")
+        return None
     try:
         return IndexWriter(path, meta)
     except ImportError as exc:

@@ -1,0 +1,81 @@
+"""The CLI end to end on a tiny case: every output file, read back with VTK's reader."""
+import json
+import os
+
+import numpy as np
+import pytest
+import tomli_w
+
+from builders import generated_case
+from taichi_dem.cli import main
+from taichi_dem.io.run_folder import read_csv
+from taichi_dem.io.vtk_series import read_pvd
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    base = tmp_path_factory.mktemp("cli")
+    case = base / "tiny.toml"
+    case.write_text(tomli_w.dumps(generated_case(counts=(40, 6))))
+    out = base / "run"
+    code = main(["run", str(case), "--out", str(out), "--set", "time.soak=0.2", "--set", "time.output_interval=0.05",
+                 "--set", "output.renders=true", "--set", "output.plots=true", "--no-progress"])
+    return code, out
+
+
+def test_run_writes_every_output(tiny_run):
+    code, out = tiny_run
+    assert code == 0
+    for name in ["run.json", "case.toml", "particles.pvd", "diagnostics.csv", "indices.csv", "run.log",
+                 "preparation.pvd"]:
+        assert (out / name).is_file(), name
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["status"] == "complete" and meta["frames"] == 5
+    assert "soak = 0.2" in (out / "case.toml").read_text()
+    diag = read_csv(out / "diagnostics.csv")
+    assert np.allclose(diag["t"], [0, 0.05, 0.1, 0.15, 0.2], atol=1e-3)
+    assert np.all(diag["contact_count"] > 0)
+    indices = read_csv(out / "indices.csv")
+    assert len(indices["S"]) == 5
+
+
+def test_frames_open_with_vtk_reader(tiny_run):
+    os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    import vtk
+
+    _, out = tiny_run
+    frames = read_pvd(out / "particles.pvd")
+    assert [round(t, 3) for t, _ in frames] == [0.0, 0.05, 0.1, 0.15, 0.2]
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(str(frames[-1][1]))
+    reader.Update()
+    poly = reader.GetOutput()
+    assert poly.GetNumberOfPoints() == 46
+    assert poly.GetNumberOfVerts() == 46  # one vertex cell per sphere
+    names = {poly.GetPointData().GetArrayName(k) for k in range(poly.GetPointData().GetNumberOfArrays())}
+    assert {"id", "type", "radius", "v", "omega", "f", "species", "mass"} <= names
+    radius = poly.GetPointData().GetArray("radius")
+    assert radius.GetRange()[0] > 2e-3  # swollen from the dry 2 mm
+
+
+def test_bad_case_is_one_clear_message_without_traceback(tmp_path, capsys):
+    data = generated_case()
+    data["species"][0]["radius"] = -1.0
+    path = tmp_path / "bad.toml"
+    path.write_text(tomli_w.dumps(data))
+    assert main(["run", str(path), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "species[0].radius = -1.0 is not valid" in err
+    assert "Traceback" not in err
+
+
+def test_unknown_override_key(tmp_path, capsys):
+    path = tmp_path / "c.toml"
+    path.write_text(tomli_w.dumps(generated_case()))
+    assert main(["run", str(path), "--set", "time.sock=3"]) == 2
+    assert "unknown key 'time.sock'" in capsys.readouterr().err
+
+
+def test_missing_case_file(capsys):
+    assert main(["run", "no/such/case.toml"]) == 2
+    assert "does not exist" in capsys.readouterr().err

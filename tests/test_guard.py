@@ -1,0 +1,44 @@
+"""The stability guard fires on runaways, names what failed and keeps what was written."""
+import json
+
+import pytest
+
+import taichi_dem
+from builders import SAP, WALL, explicit_case, sphere
+from taichi_dem.config import rayleigh_time, Material
+
+
+def dropped_sphere(step=None, allow=False):
+    time = {"soak": 0.3, "output_interval": 0.05, "allow_above_rayleigh": allow}
+    if step is not None:
+        time["step"] = step
+    case = explicit_case([sphere((0, 0, -0.045), v=(0, 0, -2.0))], material=SAP, walls=["z-"], box=0.05,
+                         gravity=(0, 0, -9.81), time=time)
+    return taichi_dem.load_case(case)
+
+
+def test_unstable_time_step_is_refused_at_load():
+    with pytest.raises(taichi_dem.CaseError, match="Rayleigh time"):
+        dropped_sphere(step=1e-2)
+
+
+def test_guard_fires_on_an_unstable_time_step_and_keeps_the_outputs(tmp_path):
+    tr = rayleigh_time(2e-3, Material(**SAP))
+    case = dropped_sphere(step=5 * tr, allow=True)
+    sim = taichi_dem.Simulation(case)
+    with pytest.raises(taichi_dem.StabilityError) as info:
+        sim.run(tmp_path / "run", progress=False)
+    message = str(info.value)
+    assert "left the box" in message or "overlap" in message or "kinetic energy" in message
+    assert "Rayleigh time" in message and "auto" in message
+    meta = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert meta["status"] == "failed" and meta["message"] == message
+    assert (tmp_path / "run" / "particles.pvd").is_file()  # the frames before the failure stay
+    assert (tmp_path / "run" / "frames" / "particles_000000.vtp").is_file()
+
+
+def test_guard_stays_quiet_on_the_same_drop_at_a_stable_step(tmp_path):
+    sim = taichi_dem.Simulation(dropped_sphere())
+    out = sim.run(tmp_path / "run", progress=False)
+    assert json.loads((out / "run.json").read_text())["status"] == "complete"
+    assert sim.particles()["x"][0, 2] > -0.05  # it bounced on the floor

@@ -1,0 +1,60 @@
+"""Bed preparation: seeded generation without overlap, settling to rest, layering."""
+import numpy as np
+import pytest
+
+import taichi_dem
+from builders import generated_case
+from taichi_dem.packing import random_positions, rest_energy_scale, translational_kinetic_energy
+
+
+def test_random_positions_do_not_overlap_and_stay_inside():
+    rng = np.random.default_rng(0)
+    radii = np.concatenate([np.full(200, 1e-3), np.full(20, 3e-3)])
+    x = random_positions(radii, [0, 0, 0], [0.03, 0.03, 0.03], rng)
+    d = np.linalg.norm(x[:, None] - x[None], axis=2) + np.eye(len(x))
+    assert np.all(d >= radii[:, None] + radii[None, :] - 1e-15)
+    assert np.all(x - radii[:, None] >= 0) and np.all(x + radii[:, None] <= 0.03)
+
+
+def test_same_seed_same_bed_and_bed_at_rest():
+    case = taichi_dem.load_case(generated_case())
+    a, b = taichi_dem.Simulation(case), taichi_dem.Simulation(case)
+    a.prepare()
+    b.prepare()
+    pa, pb = a.particles(), b.particles()
+    np.testing.assert_array_equal(pa["x"], pb["x"])
+    np.testing.assert_array_equal(pa["species"], pb["species"])
+    assert a.time == 0.0
+    snap = a.engine.state.snapshot()
+    assert translational_kinetic_energy(snap) < case.preparation.rest_kinetic_energy_ratio * rest_energy_scale(
+        snap["mass"], snap["radius"], case.gravity)
+    assert pa["x"][:, 2].max() < 0.05  # it fell to the floor
+    other = taichi_dem.Simulation(taichi_dem.load_case(generated_case(), overrides=["seed=99"]))
+    other.prepare()
+    assert not np.array_equal(other.particles()["x"], pa["x"])
+
+
+def test_layered_bed_puts_the_fines_on_top():
+    case = taichi_dem.load_case(generated_case(counts=(80, 24), method="layered"))
+    sim = taichi_dem.Simulation(case)
+    sim.prepare()
+    p = sim.particles()
+    fine_z = p["x"][p["species"] == 0, 2]
+    coarse_z = p["x"][p["species"] == 1, 2]
+    assert np.median(fine_z) > coarse_z.max()
+    assert fine_z.min() > np.median(coarse_z)
+
+
+def test_mixed_bed_interleaves_the_species():
+    sim = taichi_dem.Simulation(taichi_dem.load_case(generated_case(counts=(80, 12))))
+    sim.prepare()
+    p = sim.particles()
+    coarse_z = p["x"][p["species"] == 1, 2]
+    fine_z = p["x"][p["species"] == 0, 2]
+    assert coarse_z.min() < np.median(fine_z) < coarse_z.max()
+
+
+def test_settling_that_cannot_finish_names_the_options():
+    case = taichi_dem.load_case(generated_case(), overrides=["preparation.max_time=0.02", "preparation.min_time=0"])
+    with pytest.raises(taichi_dem.UserError, match="preparation.max_time"):
+        taichi_dem.Simulation(case).prepare()
