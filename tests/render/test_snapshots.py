@@ -151,3 +151,12 @@ def test_bad_inputs_are_user_errors(two_sphere_run, tmp_path):
 def test_scale_bar_length_is_round(target, expected):
     assert snapshots.nice_length(target) == pytest.approx(expected)
     assert snapshots.format_length(0.02) == "20 mm"
+
+
+def test_frame_without_spheres_still_renders_the_box(tmp_path):
+    run = write_run_folder(tmp_path / "none", [(0.0, snapshot(np.zeros((0, 3)), [], []))], indices=False)
+    image = load(snapshots.render_frame(run, 0, tmp_path / "none.png", view="front", size=SIZE))
+    assert (image < 200).any()  # the outline and the text are there
+    for species in (0, 1):
+        expected = np.array(palette.species_rgb(species)) * 255
+        assert not (np.abs(image[40:-40, 40:-120] - expected).max(axis=2) < 20).any()
