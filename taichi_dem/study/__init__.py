@@ -1,0 +1,1 @@
+"""The study: its case matrix, the runner of `taichi-dem reproduce`, its figures and report."""
