@@ -84,11 +84,13 @@ class Engine:
         for k in range(self.grid.neighbour_count[i]):
             j = self.grid.neighbours[i, k]
             offset = xi - self.state.x[j]
-            distance = offset.norm()
             rj = self.state.radius[j]
-            overlap = ri + rj - distance
-            if overlap > 0 and distance > 0:
-                n = offset / distance
+            reach = ri + rj
+            distance_sqr = offset.norm_sqr()
+            if distance_sqr < reach * reach and distance_sqr > 0:
+                distance = ti.sqrt(distance_sqr)
+                overlap = reach - distance
+                n = offset * (1.0 / distance)
                 sj = self.state.species[j]
                 radius_eff = ri * rj / (ri + rj)
                 mi = self.state.mass[i]
@@ -98,7 +100,8 @@ class Engine:
                     overlap, n, self.state.v[i] - self.state.v[j], self.state.omega[i], self.state.omega[j],
                     ri, rj, radius_eff, mass_eff,
                     self.contact.pair_youngs[si, sj], self.contact.pair_shear[si, sj],
-                    self.contact.pair_beta[si, sj], self.contact.pair_friction[si, sj],
+                    self.contact.pair_damping_normal[si, sj], self.contact.pair_damping_tangential[si, sj],
+                    self.contact.pair_friction[si, sj],
                     self.grid.springs[i, k], dt)
                 self.grid.springs[i, k] = spring
                 torque_dir = -n.cross(f_t)

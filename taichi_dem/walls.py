@@ -50,7 +50,8 @@ class Walls:
                 force, f_t, arm_i, arm_j, spring = self.contact.force(
                     overlap, n, self.state.v[i], self.state.omega[i], zero, r, r,
                     r, m, self.contact.wall_youngs[s], self.contact.wall_shear[s],
-                    self.contact.wall_beta[s], self.contact.wall_friction[s],
+                    self.contact.wall_damping_normal[s], self.contact.wall_damping_tangential[s],
+                    self.contact.wall_friction[s],
                     self.springs[i, slot], dt)
                 self.springs[i, slot] = spring
                 self.state.force[i] += force

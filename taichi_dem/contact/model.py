@@ -23,25 +23,32 @@ def effective_shear(a: Material, b: Material) -> float:
                   + 2 * (2 - b.poisson_ratio) * (1 + b.poisson_ratio) / b.youngs_modulus)
 
 
+COEFFICIENTS = ("youngs", "shear", "damping_normal", "damping_tangential", "friction")
+
+
+def pair_coefficients(case: Case, material_a: str, material_b: str) -> dict[str, float]:
+    """Y*, G*, the two damping prefactors and mu for a pair of materials."""
+    ma, mb = case.materials[material_a], case.materials[material_b]
+    youngs, shear = effective_youngs(ma, mb), effective_shear(ma, mb)
+    c_n, c_t = damping.damping_prefactors(case.pair_property(material_a, material_b, "restitution"), youngs, shear)
+    return {"youngs": youngs, "shear": shear, "damping_normal": c_n, "damping_tangential": c_t,
+            "friction": case.pair_property(material_a, material_b, "friction")}
+
+
 def parameter_tables(case: Case) -> dict[str, np.ndarray]:
-    """numpy tables: pair_* of shape (S, S) and wall_* of shape (S,), S species."""
+    """numpy tables: pair_<coefficient> of shape (S, S) and wall_<coefficient> of
+    shape (S,), S species (COEFFICIENTS)."""
     n = len(case.species)
-    out = {k: np.zeros((n, n)) for k in ("pair_youngs", "pair_shear", "pair_beta", "pair_friction")}
-    out.update({k: np.zeros(n) for k in ("wall_youngs", "wall_shear", "wall_beta", "wall_friction")})
-    wall = case.materials.get(case.box.wall_material)
+    out = {f"pair_{k}": np.zeros((n, n)) for k in COEFFICIENTS}
+    out.update({f"wall_{k}": np.zeros(n) for k in COEFFICIENTS})
+    has_wall = case.box.wall_material in case.materials
     for a, sa in enumerate(case.species):
-        ma = case.materials[sa.material]
         for b, sb in enumerate(case.species):
-            mb = case.materials[sb.material]
-            out["pair_youngs"][a, b] = effective_youngs(ma, mb)
-            out["pair_shear"][a, b] = effective_shear(ma, mb)
-            out["pair_beta"][a, b] = damping.restitution_beta(case.pair_property(sa.material, sb.material, "restitution"))
-            out["pair_friction"][a, b] = case.pair_property(sa.material, sb.material, "friction")
-        if wall is not None:
-            out["wall_youngs"][a] = effective_youngs(ma, wall)
-            out["wall_shear"][a] = effective_shear(ma, wall)
-            out["wall_beta"][a] = damping.restitution_beta(case.pair_property(sa.material, case.box.wall_material, "restitution"))
-            out["wall_friction"][a] = case.pair_property(sa.material, case.box.wall_material, "friction")
+            for k, v in pair_coefficients(case, sa.material, sb.material).items():
+                out[f"pair_{k}"][a, b] = v
+        if has_wall:
+            for k, v in pair_coefficients(case, sa.material, case.box.wall_material).items():
+                out[f"wall_{k}"][a] = v
     return out
 
 
@@ -53,29 +60,21 @@ class ContactModel:
     def __init__(self, case: Case):
         self.store_force = case.contact.tangential == "increment"
         self.clip_normal = case.contact.clip_normal_force
-        tables = parameter_tables(case)
-        n = len(case.species)
-        self.pair_youngs = ti.field(ti.f64, shape=(n, n))
-        self.pair_shear = ti.field(ti.f64, shape=(n, n))
-        self.pair_beta = ti.field(ti.f64, shape=(n, n))
-        self.pair_friction = ti.field(ti.f64, shape=(n, n))
-        self.wall_youngs = ti.field(ti.f64, shape=n)
-        self.wall_shear = ti.field(ti.f64, shape=n)
-        self.wall_beta = ti.field(ti.f64, shape=n)
-        self.wall_friction = ti.field(ti.f64, shape=n)
-        for name, values in tables.items():
-            getattr(self, name).from_numpy(values)
+        for name, values in parameter_tables(case).items():
+            table = ti.field(ti.f64, shape=values.shape)
+            table.from_numpy(values)
+            setattr(self, name, table)
 
     @ti.func
     def force(self, overlap, normal_dir, relative_velocity, omega_i, omega_j, radius_i, radius_j,
-              radius_eff, mass_eff, youngs, shear, beta, friction, spring, dt):
+              radius_eff, mass_eff, youngs, shear, damping_normal, damping_tangential, friction, spring, dt):
         """Force on sphere i (N), the lever arms (c_i, c_j) and the advanced spring.
 
         F_n = k_n d n - gamma_n v_n (n from j to i, v_n = (v_i - v_j).n); F_t from the
         tangential slot, capped at mu |F_n|.  Torques (by the caller): -c n x F_t."""
-        k_n, s_n, k_t = normal.hertz_stiffnesses(youngs, shear, radius_eff, overlap)
-        gamma_n = damping.damping_coefficient(beta, s_n, mass_eff)
-        gamma_t = damping.damping_coefficient(beta, k_t, mass_eff)
+        contact_root = ti.sqrt(radius_eff * overlap)
+        k_n, k_t = normal.hertz_stiffnesses(youngs, shear, contact_root)
+        gamma_n, gamma_t = damping.damping_coefficients(damping_normal, damping_tangential, contact_root, mass_eff)
         arm_i = geometry.lever_arm(radius_i, overlap)
         arm_j = geometry.lever_arm(radius_j, overlap)
         v_n = relative_velocity.dot(normal_dir)

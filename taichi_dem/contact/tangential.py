@@ -30,17 +30,12 @@ def tangential_force(spring, tangential_velocity, normal, k_t, gamma_t, friction
         new_spring = spring + tangential_velocity * dt
         new_spring -= new_spring.dot(normal) * normal
         elastic = -k_t * new_spring
-    force = elastic
-    magnitude = elastic.norm()
-    if magnitude > friction_cap:
-        if magnitude > 0:
-            force = elastic * (friction_cap / magnitude)
-        else:
-            force = ti.Vector([0.0, 0.0, 0.0])
+    force = elastic - gamma_t * tangential_velocity
+    magnitude_sqr = elastic.norm_sqr()
+    if magnitude_sqr > friction_cap * friction_cap:  # sliding (squared: no root when sticking)
+        force = elastic * (friction_cap / ti.sqrt(magnitude_sqr))
         if ti.static(store_force):
             new_spring = force
         else:
             new_spring = -force / k_t
-    else:
-        force = elastic - gamma_t * tangential_velocity
     return force, new_spring
