@@ -1,0 +1,143 @@
+"""``taichi-dem reproduce``: run the study's case groups and draw their figures.
+
+    taichi-dem reproduce [--group NAME ...] [--seeds N] [--jobs J] [--quick] [--out DIR] [--report]
+
+Runs every case of the chosen groups (default all) at seeds 1..N, each in
+``OUT/<case>/seed<K>/``, skipping runs already complete and rerunning incomplete ones
+from their start; then writes the figures of each group to ``OUT/figures/<group>/``;
+with ``--report`` also copies them to ``renders/study/``, renders the bed gallery
+into ``renders/`` and regenerates ``REPRODUCTION.md``.  See docs/study.md.
+"""
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from ..errors import UserError
+
+
+def register(subparsers) -> None:
+    from ..study.matrix import GROUP_NAMES
+
+    p = subparsers.add_parser(
+        "reproduce", help="run the whole study (or a group of it) and draw its figures",
+        description="Run the study's cases (SPEC.md section 2) at seeds 1..N, one run folder each, skipping "
+                    "runs already complete (an incomplete run restarts from its start), then draw each "
+                    "group's figures; --report also regenerates REPRODUCTION.md. See docs/study.md.")
+    p.add_argument("--group", action="append", choices=GROUP_NAMES, metavar="NAME",
+                   help=f"a case group: {', '.join(GROUP_NAMES)} (repeatable; default all)")
+    p.add_argument("--seeds", type=int, default=1, metavar="N", help="replicate seeds 1..N per case (default 1)")
+    p.add_argument("--jobs", type=int, default=1, metavar="J",
+                   help="runs at a time, as subprocesses (default 1; each on one thread when J > 1)")
+    p.add_argument("--quick", action="store_true",
+                   help="quick variant: a quarter of the spheres in a quarter of the cross-section (same bed "
+                        "height) and 5 s of soaking; default --out runs/study-quick")
+    p.add_argument("--out", metavar="DIR", help="study folder (default runs/study, or runs/study-quick)")
+    p.add_argument("--report", action="store_true",
+                   help="also copy the figures to renders/study/, render the gallery into renders/ and "
+                        "regenerate REPRODUCTION.md")
+    p.add_argument("--cases", metavar="DIR", help="folder of the case files (default: the repository's cases/)")
+    # Internal: a smaller quick variant for the tests, and where --report writes.
+    p.add_argument("--quick-divisor", type=float, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--quick-soak", type=float, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--report-root", default=".", help=argparse.SUPPRESS)
+    p.add_argument("--no-gallery", action="store_true", help=argparse.SUPPRESS)
+    p.set_defaults(func=reproduce_command)
+
+
+def reproduce_command(args: argparse.Namespace) -> int:
+    from ..study.matrix import GROUP_NAMES, QuickSettings, cases_by_group
+    from ..study.runner import default_cases_dir, make_jobs, read_timings, run_jobs
+
+    if args.seeds < 1:
+        raise UserError(f"--seeds must be 1 or more, not {args.seeds}")
+    if args.jobs < 1:
+        raise UserError(f"--jobs must be 1 or more, not {args.jobs}")
+    quick = None
+    if args.quick or args.quick_divisor or args.quick_soak:
+        defaults = QuickSettings()
+        quick = QuickSettings(count_divisor=args.quick_divisor or defaults.count_divisor,
+                              soak=args.quick_soak if args.quick_soak is not None else defaults.soak)
+        if quick.count_divisor < 1 or quick.soak <= 0:
+            raise UserError("the quick variant needs a count divisor >= 1 and a soak > 0 s")
+    out = Path(args.out) if args.out else Path("runs") / ("study-quick" if quick else "study")
+    cases_dir = Path(args.cases) if args.cases else default_cases_dir()
+    groups = [g for g in GROUP_NAMES if g in (args.group or GROUP_NAMES)]
+    by_group = cases_by_group()
+    missing = [s.file_name for g in groups for s in by_group[g] if not (cases_dir / s.file_name).is_file()]
+    if missing:
+        raise UserError(f"{cases_dir} lacks {', '.join(missing)}; write the case files with "
+                        f"'python -m taichi_dem.study.matrix --write {cases_dir}'")
+    jobs = {g: make_jobs(by_group[g], args.seeds, out, cases_dir, quick) for g in groups}
+    all_jobs = [j for g in groups for j in jobs[g]]
+    started = time.perf_counter()
+    print(f"reproduce: {len(all_jobs)} runs in {len(groups)} groups ({', '.join(groups)}), "
+          f"{args.jobs} at a time, into {out}" + (" [quick]" if quick else ""), flush=True)
+    outcomes = run_jobs(all_jobs, out, parallel=args.jobs, echo=lambda m: print(m, flush=True))
+    failed = [o for o in outcomes if o.state == "failed"]
+
+    from ..study.figures import group_figures
+    from ..study.results import load_group
+
+    results, figures = [], {}
+    for g in groups:
+        result = load_group(g, by_group[g], jobs[g])
+        results.append(result)
+        figures[g] = group_figures(result, out / "figures" / g)
+        for p in figures[g]:
+            print(f"figure {p}")
+    if args.report:
+        from ..study.report import copy_figures, write_report
+
+        root = Path(args.report_root)
+        copied = copy_figures(figures, root / "renders" / "study")
+        if not args.no_gallery:
+            _gallery(results, root / "renders")
+        command = "taichi-dem reproduce " + " ".join(shlex.quote(a) for a in _command_args(args))
+        path = write_report(root / "REPRODUCTION.md", results, copied, read_timings(out), command.strip(),
+                            quick is not None, args.seeds, root)
+        print(f"report {path}")
+    print(f"reproduce: {len(outcomes) - len(failed)} of {len(outcomes)} runs complete; "
+          f"{time.perf_counter() - started:.1f} s elapsed")
+    if failed:
+        print("failed runs: " + ", ".join(f"{o.job.key} (log {o.log})" for o in failed), file=sys.stderr)
+        return 1
+    return 0
+
+
+def _command_args(args) -> list[str]:
+    out = []
+    for g in args.group or []:
+        out += ["--group", g]
+    if args.seeds != 1:
+        out += ["--seeds", str(args.seeds)]
+    if args.jobs != 1:
+        out += ["--jobs", str(args.jobs)]
+    if args.quick:
+        out.append("--quick")
+    if args.out:
+        out += ["--out", args.out]
+    if args.report:
+        out.append("--report")
+    return out
+
+
+GALLERY_CASES = ("mixed_sr2", "layered_sr2")
+
+
+def _gallery(results, renders_dir: Path) -> None:
+    """The bed gallery (initial and swollen) of the SR 2 mixed and layered beds, seed 1."""
+    from ..render.gallery import render_gallery
+
+    paths = [c.folder_of(1) for result in results for c in result.cases
+             if c.name in GALLERY_CASES and 1 in c.seeds]
+    if not paths:
+        return
+    try:
+        for p in render_gallery(paths, renders_dir):
+            print(f"gallery {p}")
+    except UserError as exc:
+        print(f"gallery skipped: {exc}", file=sys.stderr)

@@ -1,0 +1,379 @@
+"""REPRODUCTION.md: per group the figures, a table of our numbers, the wall time on
+this machine, and what agrees with the study's qualitative findings (SPEC.md
+section 4) and what does not.
+
+Every number in the document comes from the runs (through
+:mod:`taichi_dem.study.results`); the verdicts are computed from those numbers by
+:func:`findings`, never written by hand.  The explanations attached to a verdict are
+fixed text about mechanisms and limits of the comparison, shown with the verdict they
+explain.
+"""
+from __future__ import annotations
+
+import datetime
+import math
+import os
+import platform
+import shutil
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .figures import GROUP_TITLES
+from .results import CaseResult, GroupResult
+
+MAX_FIGURE_BYTES = 200_000
+GROUP_HEADINGS = {
+    "scale": "Scale study",
+    "cross_section": "Cross-section study",
+    "size_ratio_mixed": "Size ratio, mixed beds",
+    "kinetics": "Swelling kinetics",
+    "layered": "Size ratio, layered beds",
+}
+FIGURE_CAPTIONS = {
+    "S": "segregation index S against soaking time",
+    "indices": "S, M1 and M2 against soaking time",
+    "index_change": "index change X% of S, M1 and M2",
+    "vbar_p": "relative percolation velocity vbar_p against soaking time",
+}
+
+
+# ---------------------------------------------------------------- machine
+def machine_description() -> dict:
+    """nproc, the CPU model (from /proc/cpuinfo), Python and Taichi versions."""
+    model = platform.processor() or "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    try:
+        import taichi
+
+        taichi_version = ".".join(str(v) for v in taichi.__version__)
+    except Exception:  # noqa: BLE001
+        taichi_version = "unknown"
+    return {"nproc": cores, "cpu": model, "python": platform.python_version(), "taichi": taichi_version,
+            "system": f"{platform.system()} {platform.release()}"}
+
+
+def git_commit(root: Path) -> str:
+    try:
+        out = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, timeout=10)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+# ---------------------------------------------------------------- numbers
+def _f(v, digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "n/a"
+    return f"{v:.{digits}g}"
+
+
+def _mean_pm(case: CaseResult, key: str, digits: int = 3) -> str:
+    m = case.mean(key)
+    if len(case.seeds) > 1 and math.isfinite(case.std(key)):
+        return f"{_f(m, digits)} ± {_f(case.std(key), 2)}"
+    return _f(m, digits)
+
+
+def numbers_table(result: GroupResult) -> str:
+    head = ("| case | seeds | S_0 | S_end | S X% | M1_0 | M1_end | M1 X% | M2_0 | M2_end | M2 X% "
+            "| mean vbar_p (2nd half) | slabs (start → end) |")
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for c in result.cases:
+        cells = c.series["M1_cells"]
+        slabs = f"{_f(np.nanmean(cells[:, 0]), 3)} → {_f(np.nanmean(cells[:, -1]), 3)}" if cells.size else "n/a"
+        row = [f"`{c.name}`", str(len(c.seeds))]
+        for x in ("S", "M1", "M2"):
+            row += [_mean_pm(c, f"{x}_0"), _mean_pm(c, f"{x}_end"), _mean_pm(c, f"{x}_change_pct")]
+        row += [_mean_pm(c, "vbar_p_mean"), slabs]
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def comparisons_table(result: GroupResult) -> str:
+    if not result.comparisons:
+        return ""
+    lines = ["| runs compared | Student p | Welch p | seeds: Student p on per-seed means |", "|---|---|---|---|"]
+    for c in result.comparisons:
+        lines.append(f"| `{c.a}` vs `{c.b}` | {_f(c.student_p)} | {_f(c.welch_p)} | {_f(c.replicate_p)} |")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------- findings
+@dataclass(frozen=True)
+class Finding:
+    claim: str        # the study's finding (SPEC.md section 4), or what we look at
+    ours: str         # what our runs show, with numbers
+    verdict: str      # "agrees", "does not agree", "partly", "observation"
+    explanation: str = ""
+
+
+def _rank_correlation(x, y) -> float:
+    from scipy import stats
+
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 3:
+        return math.nan
+    return float(stats.spearmanr(x[ok], y[ok]).statistic)
+
+
+def _count_verdict(flags: list[bool]) -> str:
+    if all(flags):
+        return "agrees"
+    return "does not agree" if not any(flags) else "partly"
+
+
+def _per_case(result: GroupResult, test, describe) -> tuple[list[bool], str]:
+    flags, parts = [], []
+    for c in result.cases:
+        ok = bool(test(c))
+        flags.append(ok)
+        parts.append(f"{c.spec.label}: {describe(c)}{'' if ok else ' (not)'}")
+    return flags, "; ".join(parts)
+
+
+EXPLAIN = {
+    "few_spheres_cells": (
+        "M1 and M2 are computed on horizontal slabs one final coarse radius thick, keeping slabs with more "
+        "than 10 spheres; a short or shallow bed has few slabs, so the indices move by a few slabs' worth "
+        "and the trend across cases is noisy."),
+    "single_seed": (
+        "Each case is one seed: differences between neighbouring cases of a few percent are within the "
+        "seed-to-seed spread (`--seeds 3` gives the bands and the replicate t-test)."),
+    "layered_jump": (
+        "vbar_p = D_p / (H - H0) divides by the bed's small early rise, so its first values are large and "
+        "noisy; the jump is read as the maximum of the first quarter of the run against the second-half mean."),
+    "kinetics_sig": (
+        "The Student t-test on the second-half vbar_p rows treats successive rows (0.5 s apart) as independent; "
+        "they are strongly correlated, so p-values are much too small. A faster k also swells the bed further "
+        "in 20 s (radius x3.02 against x1.78), so the runs are not at the same stage of swelling at the end; "
+        "the study's claim is about the path, which the time series in the figure let one judge."),
+    "sr_trend": (
+        "Beds of different size ratio also differ in their number ratio and in how many slabs qualify, so X% "
+        "of M1 and M2 do not scale with SR alone; with one seed per SR a non-monotonic sequence is within noise."),
+    "quick": (
+        "This is a --quick run (fewer spheres, shorter soaking): the beds swell far less than in 20 s, so "
+        "the indices move little and the verdicts are about the pipeline, not the physics."),
+}
+
+
+def findings(result: GroupResult, quick: bool = False) -> list[Finding]:
+    g, cases = result.group, result.cases
+    out: list[Finding] = []
+    if not cases:
+        return out
+    extra = (" " + EXPLAIN["quick"]) if quick else ""
+    if g in ("size_ratio_mixed", "kinetics"):
+        flags, text = _per_case(result, lambda c: c.mean("S_end") > c.mean("S_0"),
+                                lambda c: f"S {_f(c.mean('S_0'))} → {_f(c.mean('S_end'))}")
+        v = _count_verdict(flags)
+        out.append(Finding("Mixed beds segregate as they swell: S rises", text, v,
+                           "" if v == "agrees" else EXPLAIN["single_seed"] + extra))
+        for x in ("M1", "M2"):
+            flags, text = _per_case(result, lambda c, x=x: c.mean(f"{x}_end") < c.mean(f"{x}_0"),
+                                    lambda c, x=x: f"{x} {_f(c.mean(x + '_0'))} → {_f(c.mean(x + '_end'))}")
+            v = _count_verdict(flags)
+            out.append(Finding(f"{x} falls", text, v, "" if v == "agrees" else EXPLAIN["few_spheres_cells"] + extra))
+        flags, text = _per_case(result, lambda c: c.mean("vbar_p_mean") < 0,
+                                lambda c: f"vbar_p {_f(c.mean('vbar_p_mean'))}")
+        v = _count_verdict(flags)
+        out.append(Finding("vbar_p < 0 (fines sink relative to coarse)", text, v, "" if v == "agrees" else extra.strip()))
+    if g == "size_ratio_mixed":
+        sr = [c.spec.parameter for c in cases]
+        for key, name, sign in (("M1_change_pct", "X% of M1", 1), ("M2_change_pct", "X% of M2", 1),
+                                ("vbar_p_mean", "-vbar_p", -1)):
+            vals = [sign * c.mean(key) for c in cases]
+            rho = _rank_correlation(sr, vals)
+            text = ", ".join(f"SR {c.spec.parameter:g}: {_f(v)}" for c, v in zip(cases, vals))
+            v = ("agrees" if rho >= 0.8 else "partly" if rho > 0 else "does not agree") if math.isfinite(rho) else "n/a"
+            out.append(Finding(f"Stronger segregation at larger size ratio ({name} grows with SR)",
+                               f"{text}; Spearman rank correlation with SR {_f(rho, 2)}", v,
+                               "" if v == "agrees" else EXPLAIN["sr_trend"] + extra))
+    if g == "layered":
+        flags, text = _per_case(result, lambda c: c.mean("S_end") < c.mean("S_0"),
+                                lambda c: f"S {_f(c.mean('S_0'))} → {_f(c.mean('S_end'))}")
+        v = _count_verdict(flags)
+        out.append(Finding("Layered beds mix as they swell: S falls", text, v, "" if v == "agrees" else extra.strip()))
+        for x in ("M1", "M2"):
+            flags, text = _per_case(result, lambda c, x=x: c.mean(f"{x}_end") > c.mean(f"{x}_0"),
+                                    lambda c, x=x: f"{x} {_f(c.mean(x + '_0'))} → {_f(c.mean(x + '_end'))}")
+            v = _count_verdict(flags)
+            out.append(Finding(f"{x} rises", text, v, "" if v == "agrees" else EXPLAIN["few_spheres_cells"] + extra))
+        flags, text = _per_case(result, lambda c: c.mean("vbar_p_mean") > 0,
+                                lambda c: f"vbar_p {_f(c.mean('vbar_p_mean'))}")
+        v = _count_verdict(flags)
+        out.append(Finding("vbar_p > 0", text, v, "" if v == "agrees" else extra.strip()))
+        sr = [c.spec.parameter for c in cases]
+        vals = [c.mean("vbar_p_mean") for c in cases]
+        rho = _rank_correlation(sr, vals)
+        text = ", ".join(f"SR {c.spec.parameter:g}: {_f(v)}" for c, v in zip(cases, vals))
+        v = ("agrees" if rho <= -0.8 else "partly" if rho < 0 else "does not agree") if math.isfinite(rho) else "n/a"
+        out.append(Finding("vbar_p smaller at larger size ratio", f"{text}; Spearman rank correlation with SR "
+                           f"{_f(rho, 2)}", v, "" if v == "agrees" else EXPLAIN["sr_trend"] + extra))
+        jumps = []
+        for c in cases:
+            t = c.t
+            vb = np.nanmean(c.series["vbar_p"], axis=0)
+            early = vb[(t > 0) & (t <= t[-1] / 4)]
+            peak = float(np.nanmax(early)) if np.isfinite(early).any() else math.nan
+            jumps.append((c, peak, peak > c.mean("vbar_p_mean") if math.isfinite(peak) else False))
+        flags = [j[2] for j in jumps]
+        text = "; ".join(f"{c.spec.label}: early max {_f(p)} vs 2nd-half mean {_f(c.mean('vbar_p_mean'))}"
+                         for c, p, _ in jumps)
+        out.append(Finding("after an early jump (vbar_p peaks early, then settles lower)", text,
+                           _count_verdict(flags), EXPLAIN["layered_jump"]))
+    if g == "kinetics":
+        ps = [c.student_p for c in result.comparisons]
+        reps = [c.replicate_p for c in result.comparisons if math.isfinite(c.replicate_p)]
+        text = "; ".join(f"{a.a} vs {a.b}: p = {_f(a.student_p)}" for a in result.comparisons)
+        if reps:
+            text += "; per-seed means: " + ", ".join(_f(p) for p in reps)
+        decisive = reps if len(reps) == len(ps) and reps else ps
+        flags = [p > 0.05 for p in decisive if math.isfinite(p)]
+        v = _count_verdict(flags) if flags else "n/a"
+        out.append(Finding("The swelling rate k makes no significant difference (t-test on vbar_p, p > 0.05)",
+                           text, v, "" if v == "agrees" else EXPLAIN["kinetics_sig"]))
+    if g == "scale":
+        parts = []
+        for comp in result.comparisons:
+            a = next(c for c in cases if c.name == comp.a)
+            b = next(c for c in cases if c.name == comp.b)
+            parts.append(f"N = {a.spec.parameter:g}: final S {_f(a.mean('S_end'))} (small) vs "
+                         f"{_f(b.mean('S_end'))} (scaled-up), vbar_p p = {_f(comp.student_p)}")
+        out.append(Finding("(no finding in SPEC.md section 4) Small and scaled-up systems give the same S history",
+                           "; ".join(parts) or "n/a", "observation",
+                           "Gravity is not scaled with the system, so the two are not dynamically similar; "
+                           "the scale study tests whether that matters." + extra))
+    if g == "cross_section":
+        text = "; ".join(f"{c.spec.label}: S {_f(c.mean('S_0'))} → {_f(c.mean('S_end'))}" for c in cases)
+        out.append(Finding("(no finding in SPEC.md section 4) S history against the cross-section", text,
+                           "observation", "Walls take a larger share of the contacts in a narrow box." + extra))
+    return out
+
+
+def findings_table(items: list[Finding]) -> str:
+    lines = ["| study's finding | our runs | verdict |", "|---|---|---|"]
+    for f in items:
+        lines.append(f"| {f.claim} | {f.ours} | **{f.verdict}** |")
+    notes = [f"- *{f.claim}*: {f.explanation}" for f in items if f.explanation]
+    return "\n".join(lines) + ("\n\n" + "\n".join(notes) if notes else "")
+
+
+# ---------------------------------------------------------------- document
+def copy_figures(figures: dict[str, list[Path]], renders_dir: Path) -> dict[str, list[Path]]:
+    """Copy each group's figures to ``renders_dir/<group>_<name>.png``."""
+    renders_dir.mkdir(parents=True, exist_ok=True)
+    copied = {}
+    for group, paths in figures.items():
+        copied[group] = []
+        for p in paths:
+            target = renders_dir / f"{group}_{p.name}"
+            shutil.copyfile(p, target)
+            if target.stat().st_size > MAX_FIGURE_BYTES:
+                _shrink_png(target)
+            copied[group].append(target)
+    return copied
+
+
+def _shrink_png(path: Path) -> None:
+    from PIL import Image
+
+    with Image.open(path) as im:
+        im = im.convert("P", palette=Image.ADAPTIVE, colors=128)
+        im.save(path, optimize=True)
+
+
+def group_wall_times(timings: dict, result: GroupResult) -> tuple[float, int]:
+    total, n = 0.0, 0
+    for c in result.cases:
+        for seed in c.seeds:
+            rec = timings.get("runs", {}).get(f"{c.name}/seed{seed}")
+            if rec:
+                total += rec["wall_s"]
+                n += 1
+    return total, n
+
+
+def write_report(path: Path, results: list[GroupResult], figures: dict[str, list[Path]], timings: dict,
+                 command: str, quick: bool, seeds: int, root: Path) -> Path:
+    machine = machine_description()
+    now = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
+    lines = ["# Reproduction of the swelling-segregation study", ""]
+    if quick:
+        lines += ["> **QUICK RUN.** These numbers come from `--quick` (about a quarter of the spheres in a "
+                  "cross-section a quarter the size, and a shortened soak): they check the pipeline, not the "
+                  "study. The full reproduction is `taichi-dem reproduce --report`.", ""]
+    lines += [
+        f"Generated by `{command}` on {now} from commit `{git_commit(root)}`; every number below is what "
+        "that command computed from its runs (run folders under the `--out` folder, one per case and seed). "
+        "Regenerate with the same command; runs already complete are reused. Case files: `cases/` "
+        "(written by `python -m taichi_dem.study.matrix --write cases/`); how it works: "
+        "[docs/study.md](docs/study.md).",
+        "",
+        f"**Machine**: {machine['nproc']} CPU cores ({machine['cpu']}), {machine['system']}, Python "
+        f"{machine['python']}, Taichi {machine['taichi']}; every run on one thread (CPU arch, fused mode).",
+        "",
+    ]
+    invocations = [i for i in timings.get("invocations", []) if i.get("runs_executed")]
+    if invocations:
+        last = invocations[-1]
+        lines += [f"**Wall time**: the last invocation that ran simulations took {last['elapsed_s']:.0f} s "
+                  f"elapsed with {last['jobs']} parallel jobs ({last['runs_executed']} runs executed, "
+                  f"{last['runs_skipped']} skipped as complete). Per group below: the sum of its runs' wall "
+                  "times (each run on one core, including Taichi compilation, bed preparation and writing "
+                  "frames, renders and plots).", ""]
+    total_runs = 0.0
+    summary_rows = []
+    for result in results:
+        wall, n = group_wall_times(timings, result)
+        total_runs += wall
+        for f in findings(result, quick):
+            if f.verdict != "observation":
+                summary_rows.append((GROUP_HEADINGS[result.group], f))
+    if summary_rows:
+        lines += ["## Summary against the study's qualitative findings (SPEC.md section 4)", "",
+                  "| group | finding | verdict |", "|---|---|---|"]
+        lines += [f"| {g} | {f.claim} | **{f.verdict}** |" for g, f in summary_rows]
+        lines += ["", f"Sum of all runs' wall times: {total_runs:.0f} s ({total_runs / 60:.1f} min of one core).",
+                  ""]
+    for k, result in enumerate(results, 1):
+        heading = GROUP_HEADINGS[result.group]
+        lines += [f"## {k}. {heading} (`--group {result.group}`)", "", GROUP_TITLES[result.group] + ".", ""]
+        if not result.cases:
+            lines += ["No finished run: nothing to show.", ""]
+            continue
+        for p in figures.get(result.group, []):
+            rel = os.path.relpath(p, path.parent)
+            kind = p.stem[len(result.group) + 1:] if p.stem.startswith(result.group + "_") else p.stem
+            lines.append(f"![{heading}: {FIGURE_CAPTIONS.get(kind, kind)}]({rel})")
+        lines += ["", numbers_table(result), ""]
+        lines += ["S_0, M1_0, M2_0: at the start of soaking; _end: at its end; X% = |X_end - X_0| / X_0 x 100; "
+                  "mean vbar_p over rows with t in the second half of the run; slabs: sampling slabs with more "
+                  "than 10 spheres at the start and the end." + (" Values with several seeds: mean ± standard "
+                                                                   "deviation over seeds." if seeds > 1 else ""),
+                  ""]
+        comp = comparisons_table(result)
+        if comp:
+            lines += [comp, ""]
+        if result.missing:
+            lines += [f"Missing (not finished): {', '.join(result.missing)}.", ""]
+        wall, n = group_wall_times(timings, result)
+        lines += [f"**Wall time**: {wall:.0f} s over {n} runs (sum of single-core run times) on the machine "
+                  "above.", ""]
+        lines += ["**Against the study**:", "", findings_table(findings(result, quick)), ""]
+    path.write_text("\n".join(lines).rstrip() + "\n")
+    return path
