@@ -20,7 +20,7 @@ from . import integrator
 from .config import Case
 from .contact.model import ContactModel
 from .errors import CapacityError
-from .grid import NeighbourGrid, estimate_capacity
+from .grid import NeighbourGrid, choose_layout, estimate_capacity
 from .state import ParticleState
 from .swelling import SwellingLaw
 from .walls import Walls
@@ -50,7 +50,11 @@ class Engine:
         self.capacity = capacity or capacity_for(case)
         self.state = ParticleState(count)
         self.contact = ContactModel(case)
-        self.grid = NeighbourGrid(self.state, self.capacity, case.contact.skin_fraction, case.box.lower)
+        smallest_cell = 2.0 * max(sp.radius for sp in case.species) + case.contact.skin_fraction * min(
+            sp.radius for sp in case.species)
+        self.grid_layout = choose_layout(case.contact.grid, count, case.box.lower, case.box.upper, smallest_cell)
+        self.grid = NeighbourGrid(self.state, self.capacity, case.contact.skin_fraction, case.box.lower,
+                                  case.box.upper, self.grid_layout, smallest_cell)
         self.walls = Walls(case.box, self.contact, self.state, self.grid.wall_springs)
         self.swelling = SwellingLaw(case)
         self.gravity = ti.Vector(list(case.gravity))

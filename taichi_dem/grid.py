@@ -1,10 +1,16 @@
-"""Neighbour search: a hashed, count-sorted cell grid feeding per-sphere Verlet lists.
+"""Neighbour search: a count-sorted cell grid feeding per-sphere Verlet lists.
 
-Cells have edge  2 r_max + skin  (r_max, skin at build time), so every pair closer
-than r_i + r_j + skin lies in adjacent cells.  Cells are hashed into a table of
-2^k >= 2N buckets, so only occupied cells cost memory and the domain may be open.
-Two cells sharing a bucket only add candidates (the distance test rejects them);
-buckets already visited for a sphere are skipped so no pair is listed twice.
+Cells have edge at least  2 r_max + skin  (r_max, skin at build time), so every pair
+closer than r_i + r_j + skin lies in adjacent cells.  Spheres are counted per cell,
+the counts prefix-summed, and the spheres sorted by cell (no per-cell capacity).
+Two layouts, chosen at set-up (``contact.grid``):
+- ``dense``: the box divided into cells, indices clamped to the box (a sphere
+  outside it counts in the nearest boundary cell, which keeps the search exact).
+  Used when the box holds at most 8 cells per sphere at the smallest cell size.
+- ``hashed``: cells hashed into 2^k >= 2N buckets, so only occupied cells cost
+  memory and the domain may be huge or open.  Two cells sharing a bucket only add
+  candidates (the distance test rejects them); a bucket already visited for a
+  sphere is skipped so no pair is listed twice.
 
 Each sphere i keeps a half list of neighbours j > i with r_i + r_j + skin > |x_i - x_j|
 and the tangential spring of each.  The list stays valid while no sphere has moved
@@ -25,18 +31,44 @@ CELL_CLAMP = 1 << 20  # cell indices are clamped to +-2^20: a NaN or runaway pos
 # must not become an out-of-range index (that segfaults the CPU backend).
 
 
+DENSE_CELLS_PER_SPHERE = 8
+
+
 def bucket_count_for(n: int) -> int:
     return max(1024, 1 << math.ceil(math.log2(2 * n)))
 
 
+def dense_cell_limits(lower, upper, smallest_cell: float) -> tuple[int, int, int]:
+    """Most cells along each axis a dense grid over the box will ever use."""
+    return tuple(max(1, int(math.floor((u - l) / smallest_cell))) for l, u in zip(lower, upper))
+
+
+def choose_layout(requested: str, count: int, lower, upper, smallest_cell: float) -> str:
+    if requested != "auto":
+        return requested
+    limits = dense_cell_limits(lower, upper, smallest_cell)
+    return "dense" if math.prod(limits) <= DENSE_CELLS_PER_SPHERE * max(count, 128) else "hashed"
+
+
 @ti.data_oriented
 class NeighbourGrid:
-    def __init__(self, state, capacity: int, skin_fraction: float, lower):
+    def __init__(self, state, capacity: int, skin_fraction: float, lower, upper=None, layout: str = "hashed",
+                 smallest_cell: float = 0.0):
         n = state.count
         self.state = state
         self.capacity = capacity
         self.skin_fraction = skin_fraction
-        self.bucket_count = bucket_count_for(n)
+        self.layout = layout
+        if layout == "dense":
+            self.cell_limits = dense_cell_limits(lower, upper, smallest_cell)
+            self.bucket_count = math.prod(self.cell_limits)
+            self.extent = ti.Vector([u - l for l, u in zip(lower, upper)])
+        else:
+            self.cell_limits = (1, 1, 1)
+            self.bucket_count = bucket_count_for(n)
+            self.extent = ti.Vector([1.0, 1.0, 1.0])
+        self.limits = ti.Vector(list(self.cell_limits))
+        self.cells_per_axis = ti.Vector.field(3, ti.i32, shape=())
         self.origin = ti.Vector(list(lower))
         self.bucket_size = ti.field(ti.i32, shape=self.bucket_count)
         self.bucket_start = ti.field(ti.i32, shape=self.bucket_count)
@@ -64,19 +96,43 @@ class NeighbourGrid:
     # ------------------------------------------------------------ cells
     @ti.func
     def cell_of(self, position):
-        c = (position - self.origin) / self.cell_size[None]
+        """Integer cell of a position; NaN and runaway values are clamped (dense: to
+        the box's cells, hashed: to +-2^20), never an out-of-range index."""
         cell = ti.Vector([0, 0, 0])
         for d in ti.static(range(3)):
-            value = c[d]
+            value = 0.0
+            upper = float(CELL_CLAMP)
+            if ti.static(self.layout == "dense"):
+                value = (position[d] - self.origin[d]) / self.extent[d] * self.cells_per_axis[None][d]
+                upper = self.cells_per_axis[None][d] - 1.0
+            else:
+                value = (position[d] - self.origin[d]) / self.cell_size[None]
             if not (value == value):  # NaN
                 value = 0.0
-            cell[d] = ti.cast(ti.floor(ti.math.clamp(value, -CELL_CLAMP, CELL_CLAMP)), ti.i32)
+            lower = 0.0 if ti.static(self.layout == "dense") else -float(CELL_CLAMP)
+            cell[d] = ti.cast(ti.floor(ti.math.clamp(value, lower, upper)), ti.i32)
         return cell
 
     @ti.func
     def bucket_of(self, cell):
-        h = (cell[0] * 73856093) ^ (cell[1] * 19349663) ^ (cell[2] * 83492791)
-        return h & (self.bucket_count - 1)
+        b = 0
+        if ti.static(self.layout == "dense"):
+            n = self.cells_per_axis[None]
+            b = (cell[2] * n[1] + cell[1]) * n[0] + cell[0]
+        else:
+            h = (cell[0] * 73856093) ^ (cell[1] * 19349663) ^ (cell[2] * 83492791)
+            b = h & (self.bucket_count - 1)
+        return b
+
+    @ti.func
+    def in_grid(self, cell) -> ti.i32:
+        inside = 1
+        if ti.static(self.layout == "dense"):
+            n = self.cells_per_axis[None]
+            for d in ti.static(range(3)):
+                if cell[d] < 0 or cell[d] >= n[d]:
+                    inside = 0
+        return inside
 
     # ------------------------------------------------------------ rebuild rule
     @ti.func
@@ -102,6 +158,10 @@ class NeighbourGrid:
             r_min = ti.min(r_min, self.state.radius[i])
         self.skin[None] = self.skin_fraction * r_min
         self.cell_size[None] = 2.0 * r_max + self.skin[None]
+        if ti.static(self.layout == "dense"):
+            for d in ti.static(range(3)):
+                fit = ti.cast(ti.floor(self.extent[d] / self.cell_size[None]), ti.i32)
+                self.cells_per_axis[None][d] = ti.max(1, ti.min(self.limits[d], fit))
         for b in range(self.bucket_count):
             self.bucket_size[b] = 0
             self.bucket_fill[b] = 0
@@ -138,11 +198,13 @@ class NeighbourGrid:
         old_count = self.neighbour_count[i]
         visited = 0
         for dx, dy, dz in ti.ndrange((-1, 2), (-1, 2), (-1, 2)):
-            b = self.bucket_of(home + ti.Vector([dx, dy, dz]))
-            repeat = 0
-            for k in range(visited):
-                if seen[k] == b:
-                    repeat = 1
+            cell = home + ti.Vector([dx, dy, dz])
+            b = self.bucket_of(cell)
+            repeat = 1 - self.in_grid(cell)
+            if ti.static(self.layout == "hashed"):
+                for k in range(visited):
+                    if seen[k] == b:
+                        repeat = 1
             if repeat == 0:
                 seen[visited] = b
                 visited += 1

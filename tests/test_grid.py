@@ -12,7 +12,7 @@ from builders import STIFF, SAP, brute_force_pairs, explicit_case, sphere
 from taichi_dem.errors import CapacityError
 
 
-def polydisperse_case(count, size_ratio, seed, swelling=None, capacity=0):
+def polydisperse_case(count, size_ratio, seed, swelling=None, capacity=0, layout="auto"):
     from taichi_dem.packing import random_positions
 
     rng = np.random.default_rng(seed)
@@ -29,7 +29,7 @@ def polydisperse_case(count, size_ratio, seed, swelling=None, capacity=0):
                 "swelling": swelling or {"law": "none"}} for k in range(4)]
     parts = [sphere(p, species=f"s{b}") for p, b in zip(x, band)]
     # a wide skin lists many pairs across cell boundaries
-    contact = {"skin_fraction": 1.5, "neighbour_capacity": capacity}
+    contact = {"skin_fraction": 1.5, "neighbour_capacity": capacity, "grid": layout}
     case = explicit_case(parts, material=SAP, species=species, box=box, contact=contact)
     return taichi_dem.load_case(case)
 
@@ -39,19 +39,22 @@ def listed_pairs(sim):
     return set(map(tuple, pairs.tolist()))
 
 
+@pytest.mark.parametrize("layout", ["dense", "hashed"])
 @pytest.mark.parametrize("size_ratio", [1.0, 2.0, 4.0])
-def test_grid_pairs_equal_brute_force(size_ratio):
-    case = polydisperse_case(500, size_ratio, seed=int(size_ratio * 10))
+def test_grid_pairs_equal_brute_force(size_ratio, layout):
+    case = polydisperse_case(500, size_ratio, seed=int(size_ratio * 10), layout=layout)
     sim = taichi_dem.Simulation(case)
+    assert sim.engine.grid_layout == layout
     p = sim.particles()
     skin = sim.engine.grid.skin[None]
     assert listed_pairs(sim) == brute_force_pairs(p["x"], p["radius"], skin)
     assert len(listed_pairs(sim)) > 100
 
 
-def test_grid_pairs_equal_brute_force_after_swelling():
+@pytest.mark.parametrize("layout", ["dense", "hashed"])
+def test_grid_pairs_equal_brute_force_after_swelling(layout):
     swelling = {"law": "exponential", "rate": 5.0, "diameter_ratio": 2.0}
-    case = polydisperse_case(300, 4.0, seed=7, swelling=swelling)
+    case = polydisperse_case(300, 4.0, seed=7, swelling=swelling, layout=layout)
     sim = taichi_dem.Simulation(case)
     r0 = sim.particles()["radius"].copy()
     sim.step(400)
@@ -60,6 +63,21 @@ def test_grid_pairs_equal_brute_force_after_swelling():
     assert sim.engine.grid.rebuild_count[None] > 1  # growth used up the skin
     sim.engine.compute_loads()  # a fresh build at the current state
     assert listed_pairs(sim) == brute_force_pairs(p["x"], p["radius"], sim.engine.grid.skin[None])
+
+
+def test_spheres_outside_a_dense_grid_still_find_each_other():
+    # an open-topped box: two touching spheres far above it are clamped into the top
+    # cells and must still be listed
+    parts = [sphere((0, 0, 0.05)), sphere((0, 0, 0.07)), sphere((0, 0, -0.09))]
+    case = explicit_case(parts, box=0.1, walls=["z-"], contact={"grid": "dense"})
+    sim = taichi_dem.Simulation(taichi_dem.load_case(case))
+    assert (0, 1) not in listed_pairs(sim)
+    x = sim.engine.state.x.to_numpy()
+    x[0] = (0.0, 0.0, 0.5)
+    x[1] = (0.0, 0.0, 0.5 + 3.9e-3)
+    sim.engine.state.x.from_numpy(x)
+    sim.engine.compute_loads()
+    assert (0, 1) in listed_pairs(sim)
 
 
 def test_overflowing_neighbour_list_raises_with_the_option_to_raise():
