@@ -136,8 +136,12 @@ def _gallery(results, renders_dir: Path) -> None:
              if c.name in GALLERY_CASES and 1 in c.seeds]
     if not paths:
         return
+    from ..study.report import MAX_FIGURE_BYTES, _shrink_png
+
     try:
         for p in render_gallery(paths, renders_dir):
+            if p.stat().st_size > MAX_FIGURE_BYTES:
+                _shrink_png(p)  # keep the committed pictures small
             print(f"gallery {p}")
     except UserError as exc:
         print(f"gallery skipped: {exc}", file=sys.stderr)

@@ -16,6 +16,7 @@ import os
 import platform
 import shutil
 import subprocess
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -227,7 +228,9 @@ def findings(result: GroupResult, quick: bool = False) -> list[Finding]:
         jumps = []
         for c in cases:
             t = c.t
-            vb = np.nanmean(c.series["vbar_p"], axis=0)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns (t = 0)
+                vb = np.nanmean(c.series["vbar_p"], axis=0)
             early = vb[(t > 0) & (t <= t[-1] / 4)]
             peak = float(np.nanmax(early)) if np.isfinite(early).any() else math.nan
             jumps.append((c, peak, peak > c.mean("vbar_p_mean") if math.isfinite(peak) else False))

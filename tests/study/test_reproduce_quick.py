@@ -1,0 +1,71 @@
+"""`taichi-dem reproduce` end to end on a tiny quick variant of one group: runs, skips
+complete runs on a second call, reruns a failed one, draws the figures and writes the
+report."""
+import json
+import re
+
+import pytest
+
+from taichi_dem.cli import main
+
+GROUP = "kinetics"  # three runs and the t-tests between them
+CASES = ("kinetics_k0.001", "kinetics_k0.003", "kinetics_k0.006")
+TINY = ["--quick-divisor", "16", "--quick-soak", "1.5"]  # ~140 spheres, 1.5 s of soaking
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    root = tmp_path_factory.mktemp("reproduce")
+    return root
+
+
+def reproduce(root, capsys, *extra):
+    code = main(["reproduce", "--group", GROUP, *TINY, "--jobs", "2", "--out", str(root / "study"),
+                 "--report", "--report-root", str(root), "--no-gallery", *extra])
+    return code, capsys.readouterr().out
+
+
+def test_reproduce_runs_draws_reports_then_skips_and_reruns(study, capsys):
+    code, out = reproduce(study, capsys)
+    assert code == 0, out
+    runs = {c: study / "study" / c / "seed1" for c in CASES}
+    for c, folder in runs.items():
+        assert json.loads((folder / "run.json").read_text())["status"] == "complete"
+        assert f"done {c}/seed1" in out
+    figures = study / "study" / "figures" / GROUP
+    for name in ("indices.png", "index_change.png", "vbar_p.png", "S.png"):
+        assert (figures / name).stat().st_size > 1000
+        copied = study / "renders" / "study" / f"{GROUP}_{name}"
+        assert 1000 < copied.stat().st_size < 200_000
+    report = (study / "REPRODUCTION.md").read_text()
+    assert "QUICK RUN" in report and "Swelling kinetics" in report
+    assert f"renders/study/{GROUP}_vbar_p.png" in report
+    assert re.search(r"\| `kinetics_k0.001` vs `kinetics_k0.003` \| [0-9.e-]+ \|", report), report
+    timings = json.loads((study / "study" / "timings.json").read_text())
+    assert set(timings["runs"]) == {f"{c}/seed1" for c in CASES}
+
+    # second call: every run is complete, nothing reruns
+    mtimes = {c: (f / "run.json").stat().st_mtime_ns for c, f in runs.items()}
+    code, out = reproduce(study, capsys)
+    assert code == 0
+    assert all(f"skip {c}/seed1" in out for c in CASES)
+    assert "run  " not in out
+    assert {c: (f / "run.json").stat().st_mtime_ns for c, f in runs.items()} == mtimes
+
+    # a run that stopped is rerun from its start; the others stay
+    meta_path = runs["kinetics_k0.006"] / "run.json"
+    meta = json.loads(meta_path.read_text())
+    meta["status"] = "running"
+    meta_path.write_text(json.dumps(meta))
+    code, out = reproduce(study, capsys)
+    assert code == 0
+    assert "rerun kinetics_k0.006/seed1 from its start" in out and "done kinetics_k0.006/seed1" in out
+    assert "skip kinetics_k0.001/seed1" in out and "skip kinetics_k0.003/seed1" in out
+    assert json.loads(meta_path.read_text())["status"] == "complete"
+
+
+def test_reproduce_rejects_bad_arguments(tmp_path, capsys):
+    assert main(["reproduce", "--seeds", "0", "--out", str(tmp_path)]) == 2
+    assert "--seeds" in capsys.readouterr().err
+    assert main(["reproduce", "--group", GROUP, "--cases", str(tmp_path), "--out", str(tmp_path)]) == 2
+    assert "matrix --write" in capsys.readouterr().err
