@@ -54,3 +54,16 @@ def test_radius_is_evaluated_from_time_not_integrated():
         a.step(100)
     b.step(1000)
     assert a.particles()["radius"][0] == b.particles()["radius"][0]
+
+
+def test_time_step_can_follow_the_growing_rayleigh_time(tmp_path):
+    species = [{"name": "a", "material": "m", "radius": 1e-3,
+                "swelling": {"law": "exponential", "rate": 0.5, "diameter_ratio": 3.0}}]
+    case = taichi_dem.load_case(explicit_case([sphere((0, 0, 0))], material=SAP, species=species, box=0.2,
+                                              time={"soak": 2.0, "output_interval": 0.5, "follow_rayleigh": True}))
+    sim = taichi_dem.Simulation(case)
+    dt0 = sim.dt
+    sim.run(tmp_path / "run", progress=False)
+    # dt for the last interval follows the radius at its start (t = 1.5 s)
+    assert sim.dt == pytest.approx(dt0 * radius_factor(1.5, 0.5, 3.0), rel=1e-9)
+    assert sim.time == pytest.approx(2.0, abs=sim.dt)

@@ -1,0 +1,201 @@
+"""Engine benchmarks: particle-steps per second and where a step's time goes.
+
+A benchmark runs ``steps`` soaking steps (swelling on) of a prepared bed and times
+them as a whole, then times each phase on its own with kernels that run only that
+phase, to split a step into
+- contact detection: neighbour-list rebuilds (time of one rebuild x rebuilds done),
+- forces: pair contacts and wall contacts,
+- integration: the two half kicks, drift and growth,
+and reports the remainder (launch overhead, Python) as "other".
+
+Beds: ``sr2`` is the study's SR 2 mixed bed (random generation and settling, as a
+run does); ``lattice:N`` is N equal spheres (2 mm) on a simple cubic lattice resting
+on the floor, spheres touching, in a box with walls, swelling as the study's spheres:
+a settled bed of any size without minutes of settling.
+"""
+
+import json
+import math
+import time
+
+import numpy as np
+
+SR2_CASE = "cases/mixed_sr2.toml"
+
+
+def lattice_case(count: int, radius: float = 2e-3, mode: str = "auto") -> dict:
+    side = max(1, int(round((count / 2) ** (1 / 3) * 1.26)))  # columns per side (bed ~ half as tall as wide)
+    layers = int(math.ceil(count / side ** 2))
+    spacing = 2 * radius
+    width = side * spacing
+    box_height = layers * spacing * 4
+    idx = np.arange(count)
+    ix, iy, iz = idx % side, (idx // side) % side, idx // side ** 2
+    x = np.stack([(ix + 0.5) * spacing, (iy + 0.5) * spacing, (iz + 0.5) * spacing * 0.999], axis=1)
+    particles = [{"species": "sap", "x": p.tolist()} for p in x]
+    return {
+        "name": f"lattice_{count}",
+        "box": {"lower": [0, 0, 0], "upper": [width, width, box_height]},
+        "materials": {"sap": {"youngs_modulus": 5e4, "poisson_ratio": 0.5, "density": 1600, "friction": 0.096,
+                              "restitution": 0.5},
+                      "wall": {"youngs_modulus": 2.5e7, "poisson_ratio": 0.25, "friction": 0.096, "restitution": 0.5}},
+        "species": [{"name": "sap", "material": "sap", "radius": radius, "count": count,
+                     "swelling": {"law": "exponential", "rate": 0.003, "diameter_ratio": 6.18}}],
+        "preparation": {"method": "explicit", "particles": particles},
+        "execution": {"mode": mode},
+        "output": {"renders": False, "plots": False},
+    }
+
+
+def _phase_timers(engine):
+    """Callables that run one phase ``n`` times and block until done."""
+    import taichi as ti
+
+    from . import integrator
+
+    state, grid = engine.state, engine.grid
+
+    @ti.kernel
+    def serial_integration(n: ti.i32, dt: ti.f64):
+        ti.loop_config(serialize=True)
+        for _ in range(n):
+            for i in range(state.active[None]):
+                integrator.half_kick(state, i, dt)
+                integrator.drift(state, i, dt)
+                engine.swelling.grow(state, i, 1.0)
+                integrator.half_kick(state, i, dt)
+
+    @ti.kernel
+    def serial_forces(n: ti.i32, dt: ti.f64):
+        ti.loop_config(serialize=True)
+        for _ in range(n):
+            for i in range(state.active[None]):
+                engine.reset_loads(i, dt)
+            for i in range(state.active[None]):
+                engine.accumulate_pair_forces(i, dt)
+
+    @ti.kernel
+    def serial_rebuild(n: ti.i32):
+        ti.loop_config(serialize=True)
+        for _ in range(n):
+            grid.rebuild_serial()
+
+    @ti.kernel
+    def parallel_integration(dt: ti.f64):
+        for i in range(state.active[None]):
+            integrator.half_kick(state, i, dt)
+            integrator.drift(state, i, dt)
+            engine.swelling.grow(state, i, 1.0)
+            integrator.half_kick(state, i, dt)
+
+    def repeat(fn):
+        def run(n, *args):
+            for _ in range(n):
+                fn(*args)
+        return run
+
+    if engine.mode == "fused":
+        return {"integration": serial_integration, "forces": serial_forces,
+                "detection": lambda n: serial_rebuild(n)}
+
+    def forces(dt):
+        engine.reset_all_loads(dt)
+        engine.accumulate_contact_forces(dt)
+
+    return {"integration": repeat(parallel_integration), "forces": repeat(forces),
+            "detection": repeat(grid.rebuild_parallel)}
+
+
+def _timed(fn, *args) -> float:
+    import taichi as ti
+
+    ti.sync()
+    start = time.perf_counter()
+    fn(*args)
+    ti.sync()
+    return time.perf_counter() - start
+
+
+def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", threads: int | None = None,
+                  overrides: list[str] | None = None) -> dict:
+    """Benchmark one bed; returns a dict of figures (see module docstring)."""
+    from .config import load_case
+    from .simulation import Simulation
+
+    overrides = list(overrides or [])
+    if bed == "sr2":
+        case = load_case(SR2_CASE, overrides=[f"execution.mode={mode}", "output.renders=false", "output.plots=false"]
+                         + overrides)
+    elif bed.startswith("lattice:"):
+        case = load_case(lattice_case(int(bed.split(":")[1]), mode=mode), overrides=overrides)
+    else:
+        raise ValueError(f"unknown bed '{bed}': use sr2 or lattice:N")
+    built = time.perf_counter()
+    sim = Simulation(case, arch=arch, threads=threads)
+    prepare_start = time.perf_counter()
+    sim.prepare()
+    prepare_wall = time.perf_counter() - prepare_start
+    engine = sim.engine
+    n = engine.state.active_count
+    sim.step(2)  # compile the step kernel outside the timing
+    rebuilds_before = int(engine.grid.rebuild_count[None])
+    total = _timed(sim.step, steps)
+    rebuilds = int(engine.grid.rebuild_count[None]) - rebuilds_before
+    pairs = int(engine.grid.neighbour_count.to_numpy()[:n].sum())
+    contacts = len(engine.contacts())
+    # Phases on their own, on a copy of the state (they move spheres and springs).
+    saved = {name: getattr(engine.state, name).to_numpy() for name in
+             ("x", "v", "omega", "force", "torque", "radius", "mass", "inertia")}
+    saved_springs = engine.grid.springs.to_numpy()
+    timers = _phase_timers(engine)
+    reps = 20  # few enough that the bed does not drift far from its state
+    for name, fn in timers.items():  # compile
+        fn(1) if name == "detection" else fn(1, sim.dt)
+    def restore():
+        for name, values in saved.items():
+            getattr(engine.state, name).from_numpy(values)
+        engine.grid.springs.from_numpy(saved_springs)
+
+    per_step = {}
+    for name, fn in timers.items():
+        # Each phase starts from the bed as the steps left it: a phase run alone for
+        # many repetitions (a kick without forces) would otherwise wreck the bed.
+        restore()
+        r = max(3, reps // 10) if name == "detection" else reps
+        elapsed = _timed(fn, r) if name == "detection" else _timed(fn, r, sim.dt)
+        per_step[name] = elapsed / r
+    restore()
+    detection = per_step["detection"] * rebuilds
+    forces = per_step["forces"] * steps
+    integration = per_step["integration"] * steps
+    other = max(0.0, total - detection - forces - integration)
+    return {
+        "bed": bed, "overrides": overrides, "spheres": n, "mode": engine.mode, "grid": engine.grid_layout, "arch": arch,
+        "threads": threads, "steps": steps, "dt": sim.dt, "wall_s": total,
+        "us_per_step": total / steps * 1e6, "particle_steps_per_s": n * steps / total,
+        "ns_per_particle_step": total / (n * steps) * 1e9,
+        "rebuilds": rebuilds, "listed_pairs": pairs, "contacts": contacts,
+        "rebuild_ms": per_step["detection"] * 1e3,
+        "share_detection": detection / total, "share_forces": forces / total,
+        "share_integration": integration / total, "share_other": other / total,
+        "prepare_s": prepare_wall, "setup_s": prepare_start - built,
+    }
+
+
+def format_row(r: dict) -> str:
+    return (f"| {r['bed']} | {r['spheres']} | {r['mode']} | {r['threads'] or 'all'} | {r['steps']} | "
+            f"{r['us_per_step']:.0f} | {r['particle_steps_per_s']:.3g} | {r['ns_per_particle_step']:.0f} | "
+            f"{r['rebuilds']} | {100 * r['share_detection']:.0f}% | {100 * r['share_forces']:.0f}% | "
+            f"{100 * r['share_integration']:.0f}% | {100 * r['share_other']:.0f}% |")
+
+
+TABLE_HEADER = ("| bed | spheres | mode | threads | steps | us/step | particle-steps/s | ns/particle-step | "
+                "rebuilds | detection | forces | integration | other |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+
+
+def main_single(args) -> int:
+    """Run one configuration in this process and print its JSON (used by ``bench``)."""
+    result = run_benchmark(args.bed, args.steps, args.mode, args.arch, args.threads, args.overrides)
+    print(json.dumps(result))
+    return 0
