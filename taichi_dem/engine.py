@@ -26,9 +26,13 @@ from .swelling import SwellingLaw
 from .walls import Walls
 
 
-def choose_mode(case: Case, count: int) -> str:
+def choose_mode(case: Case, count: int, arch: str = "cpu") -> str:
+    """fused or parallel.  auto: parallel on a GPU (one thread there is hopeless),
+    on the CPU by sphere count (execution.parallel_above)."""
     mode = case.execution.mode
     if mode == "auto":
+        if arch != "cpu":
+            return "parallel"
         return "parallel" if count > case.execution.parallel_above else "fused"
     return mode
 
@@ -44,9 +48,9 @@ def capacity_for(case: Case) -> int:
 class Engine:
     """Owns the device state and the step kernels for one case."""
 
-    def __init__(self, case: Case, count: int, capacity: int | None = None):
+    def __init__(self, case: Case, count: int, capacity: int | None = None, arch: str = "cpu"):
         self.case = case
-        self.mode = choose_mode(case, count)
+        self.mode = choose_mode(case, count, arch)
         self.capacity = capacity or capacity_for(case)
         self.state = ParticleState(count)
         self.contact = ContactModel(case)

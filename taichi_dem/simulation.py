@@ -32,11 +32,11 @@ class Simulation:
     """A case on Taichi.  ``arch`` is "cpu" (default) or a GPU arch ("gpu", "cuda")."""
 
     def __init__(self, case, arch: str = "cpu", debug: bool = False, threads: int | None = None):
-        ensure_taichi(arch, debug=debug, threads=threads)
+        self.arch = ensure_taichi(arch, debug=debug, threads=threads)
         from .engine import Engine  # Taichi modules load after ti.init
 
         self.case: Case = case if isinstance(case, Case) else load_case(case)
-        self.engine = Engine(self.case, self.case.particle_count())
+        self.engine = Engine(self.case, self.case.particle_count(), arch=self.arch)
         self.dt = self.case.time_step()
         self.time = 0.0  # soaking time (s)
         self.step_count = 0  # soaking steps taken
