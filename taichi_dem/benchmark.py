@@ -9,9 +9,11 @@ phase, to split a step into
 and reports the remainder (launch overhead, Python) as "other".
 
 Beds: ``sr2`` is the study's SR 2 mixed bed (random generation and settling, as a
-run does); ``lattice:N`` is N equal spheres (2 mm) on a simple cubic lattice resting
-on the floor, spheres touching, in a box with walls, swelling as the study's spheres:
-a settled bed of any size without minutes of settling.
+run does); ``sr2:N`` the same mixture (fines : coarse = 1997 : 250) scaled to about N
+spheres, the box's cross-section scaled with N so the bed keeps the study's height,
+also generated and settled; ``lattice:N`` is N equal spheres (2 mm) on a simple cubic
+lattice (quick to build, but not at rest: it compresses under gravity, so it
+rebuilds often; use it for the cost of a step, not of a settled bed).
 """
 
 import json
@@ -123,13 +125,21 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
     from .simulation import Simulation
 
     overrides = list(overrides or [])
-    if bed == "sr2":
+    if bed.startswith("sr2:"):
+        scale = int(bed.split(":")[1]) / 2247
+        side = 0.1 * math.sqrt(scale)
+        overrides = [f"species.fine.count={round(1997 * scale)}", f"species.coarse.count={round(250 * scale)}",
+                     f"box.upper=[{side}, {side}, 1.0]"] + overrides
+        bed_case = "sr2"
+    else:
+        bed_case = bed
+    if bed_case == "sr2":
         case = load_case(SR2_CASE, overrides=[f"execution.mode={mode}", "output.renders=false", "output.plots=false"]
                          + overrides)
     elif bed.startswith("lattice:"):
         case = load_case(lattice_case(int(bed.split(":")[1]), mode=mode), overrides=overrides)
     else:
-        raise ValueError(f"unknown bed '{bed}': use sr2 or lattice:N")
+        raise ValueError(f"unknown bed '{bed}': use sr2, sr2:N or lattice:N")
     built = time.perf_counter()
     sim = Simulation(case, arch=arch, threads=threads)
     prepare_start = time.perf_counter()

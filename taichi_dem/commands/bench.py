@@ -8,15 +8,15 @@ import subprocess
 import sys
 from pathlib import Path
 
-DEFAULT_BEDS = ["sr2", "lattice:10000", "lattice:100000"]
+DEFAULT_BEDS = ["sr2", "sr2:10000", "sr2:100000"]
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="benchmark the engine: particle-steps/s and the split of a step",
                               description="Time soaking steps of prepared beds and split a step into contact "
                                           "detection, forces and integration. Prints a table; --json saves it.")
-    p.add_argument("--bed", action="append", help="sr2 or lattice:N (repeatable; default sr2, lattice:10000, "
-                                                   "lattice:100000)")
+    p.add_argument("--bed", action="append", help="sr2, sr2:N (the SR 2 mixture scaled to N spheres) or lattice:N "
+                                                   "(repeatable; default sr2, sr2:10000, sr2:100000)")
     p.add_argument("--steps", type=int, default=0, help="steps per bed (default: about 3e7 particle-steps)")
     p.add_argument("--mode", default="auto", choices=["auto", "fused", "parallel"])
     p.add_argument("--threads", type=int, action="append", help="CPU threads (repeatable, default 1 and 2)")
@@ -37,7 +37,7 @@ def argparse_suppress():
 def _steps_for(bed: str, steps: int) -> int:
     if steps:
         return steps
-    n = 2247 if bed == "sr2" else int(bed.split(":")[1])
+    n = int(bed.split(":")[1]) if ":" in bed else 2247
     return max(50, min(5000, int(3e7 / n)))
 
 
