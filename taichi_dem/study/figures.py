@@ -93,16 +93,22 @@ def _save(fig, path: Path, plt) -> Path:
 
 
 def plot_index(result: GroupResult, column: str, out: Path, skip_rows: int = 0, note: str = "") -> Path:
+    """One index against time; ``note`` (e.g. the p-values) goes in a panel below."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), constrained_layout=True)
+    if note:
+        rows = note.count("\n") + 1
+        fig, (ax, text_ax) = plt.subplots(2, 1, figsize=(6.4, 4.0 + 0.16 * rows), constrained_layout=True,
+                                          gridspec_kw={"height_ratios": [4.0, 0.16 * rows + 0.1]})
+        text_ax.axis("off")
+        text_ax.text(0.0, 1.0, note, transform=text_ax.transAxes, fontsize=7, va="top", ha="left",
+                     family="monospace")
+    else:
+        fig, ax = plt.subplots(figsize=(6.4, 4.0), constrained_layout=True)
     _draw_series(ax, result.group, result.cases, column, skip_rows)
     if column == "vbar_p":
         ax.axhline(0.0, color="0.3", linewidth=0.8)
     ax.legend(fontsize=7, loc="best")
     ax.set_title(GROUP_TITLES.get(result.group, result.group), fontsize=9)
-    if note:
-        ax.text(0.01, 0.01, note, transform=ax.transAxes, fontsize=7, va="bottom", ha="left",
-                family="monospace", bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.7"})
     return _save(fig, out, plt)
 
 

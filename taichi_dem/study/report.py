@@ -162,7 +162,9 @@ EXPLAIN = {
         "The Student t-test on the second-half vbar_p rows treats successive rows (0.5 s apart) as independent; "
         "they are strongly correlated, so p-values are much too small. A faster k also swells the bed further "
         "in 20 s (radius x3.02 against x1.78), so the runs are not at the same stage of swelling at the end; "
-        "the study's claim is about the path, which the time series in the figure let one judge."),
+        "the study's claim is about the path, which the time series in the figure let one judge. "
+        "The sampling slabs are one final coarse radius thick, and the final radius depends on k, so M1 and "
+        "M2 of different k are measured on different slabs (their values at t = 0 differ for that reason)."),
     "sr_trend": (
         "Beds of different size ratio also differ in their number ratio and in how many slabs qualify, so X% "
         "of M1 and M2 do not scale with SR alone; with one seed per SR a non-monotonic sequence is within noise."),
@@ -245,6 +247,10 @@ def findings(result: GroupResult, quick: bool = False) -> list[Finding]:
         text = "; ".join(f"{a.a} vs {a.b}: p = {_f(a.student_p)}" for a in result.comparisons)
         if reps:
             text += "; per-seed means: " + ", ".join(_f(p) for p in reps)
+        means = [c.mean("vbar_p_mean") for c in cases]
+        if len(means) > 1 and all(math.isfinite(m) for m in means):
+            spread = (max(means) - min(means)) / abs(float(np.mean(means))) * 100.0
+            text += (f"; mean vbar_p {', '.join(_f(m) for m in means)} (spread {spread:.0f} % of their mean)")
         decisive = reps if len(reps) == len(ps) and reps else ps
         flags = [p > 0.05 for p in decisive if math.isfinite(p)]
         v = _count_verdict(flags) if flags else "n/a"
