@@ -1,0 +1,274 @@
+"""taichi_dem against LIGGGHTS 3.8 on the study's SR 2 mixed bed, timed in one script run.
+
+    python benchmarks/vs_liggghts.py [--steps 5000] [--repeats 2] [--json runs/vs_liggghts.json]
+
+Both codes generate the bed at random, settle it (swelling off) and then soak it for
+``--steps`` steps at the same time step (ours: 0.2 x the Rayleigh time of the dry fines,
+4.0636e-4 s), with the study's swelling law. LIGGGHTS runs benchmarks/liggghts/sr2_bed.in
+with 1 and 2 MPI ranks; ours runs in a child process with 1 and 2 Taichi CPU threads.
+The configurations are interleaved (ours 1 thread, LIGGGHTS 1 rank, ours 2 threads,
+LIGGGHTS 2 ranks, then the next repeat) so that a machine whose load changes during the
+script affects both codes alike; the 1-minute load average is recorded before each.
+
+Measured per configuration:
+- swell_s: wall time of the soaking steps alone. LIGGGHTS: between the MARK lines the
+  input prints around its soaking `run` (timestamped as they arrive on stdout), so it
+  includes the `set diameter` commands and the re-initialisation between 10-step
+  chunks; loop_s is the sum of LIGGGHTS' own "Loop time" over the chunks (the stepping
+  only). Ours: Simulation.step(steps) after a 2-step warm-up that compiles the kernel.
+- settle_s: LIGGGHTS' 2500 settling steps; ours: Simulation.prepare() (generation and
+  settling until the bed is at rest, its own criterion, so a different step count).
+- process_s: the whole process, start-up, compilation, insertion and settling included.
+- the bed after soaking (largest centre height, mass centres of fines and coarse), a
+  check that the two codes simulated the same thing.
+Nothing is extrapolated: every figure is for the steps run.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BED_IN = ROOT / "benchmarks" / "liggghts" / "sr2_bed.in"
+CASE = ROOT / "cases" / "mixed_sr2.toml"
+SPHERES = 2247
+
+
+def load() -> float:
+    return os.getloadavg()[0]
+
+
+def machine() -> str:
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
+
+
+# ----------------------------------------------------------------------------- ours
+def ours_child(steps: int, threads: int) -> None:
+    """Runs in the child process: prepare, warm up, time the soaking steps, print JSON."""
+    start = time.perf_counter()
+    import numpy as np
+    import taichi as ti
+
+    import taichi_dem
+
+    case = taichi_dem.load_case(str(CASE), overrides=["output.renders=false", "output.plots=false"])
+    sim = taichi_dem.Simulation(case, arch="cpu", threads=threads)
+    t0 = time.perf_counter()
+    sim.prepare()
+    settle = time.perf_counter() - t0
+    p = sim.particles()
+    settled = bed_state(p, case)
+    sim.step(2)  # compiles the soaking kernel
+    ti.sync()
+    t0 = time.perf_counter()
+    sim.step(steps)
+    ti.sync()
+    swell = time.perf_counter() - t0
+    p = sim.particles()
+    out = {"code": "taichi_dem", "threads": threads, "steps": steps, "dt": sim.dt, "spheres": int(len(p["x"])),
+           "swell_s": swell, "settle_s": settle, "mode": sim.engine.mode, "soak_time": sim.time,
+           "r_fine": float(np.min(p["radius"])), "settled": settled, "swollen": bed_state(p, case),
+           "child_s": time.perf_counter() - start}
+    print("RESULT " + json.dumps(out), flush=True)
+
+
+def bed_state(p, case) -> dict:
+    import numpy as np
+
+    fine = p["species"] == min(range(len(case.species)), key=lambda s: case.species[s].radius)
+    z, m = p["x"][:, 2], p["mass"]
+    return {"zmax": float(z.max()), "zcm_fine": float((z[fine] * m[fine]).sum() / m[fine].sum()),
+            "zcm_coarse": float((z[~fine] * m[~fine]).sum() / m[~fine].sum()),
+            "fine": int(fine.sum()), "coarse": int((~fine).sum())}
+
+
+def run_ours(steps: int, threads: int) -> dict:
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--ours-child", str(steps), str(threads)]
+    t0 = time.perf_counter()
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    process = time.perf_counter() - t0
+    lines = [l for l in done.stdout.splitlines() if l.startswith("RESULT ")]
+    if done.returncode != 0 or not lines:
+        raise RuntimeError(f"taichi_dem run failed ({done.returncode}): {done.stderr[-2000:]}")
+    out = json.loads(lines[-1][len("RESULT "):])
+    out["process_s"] = process
+    return out
+
+
+# ------------------------------------------------------------------------- LIGGGHTS
+def liggghts_binary() -> str | None:
+    return shutil.which("liggghts") or shutil.which("lmp_auto")
+
+
+BED_RE = re.compile(r"BED (\w+) (.*)")
+
+
+def run_liggghts(steps: int, ranks: int, dt: float, pre: str = "yes", every: int = 10) -> dict:
+    exe = liggghts_binary()
+    # stdbuf: line-buffered stdout, so the MARK lines arrive (and are timestamped) when printed
+    stdbuf = [shutil.which("stdbuf"), "-oL"] if shutil.which("stdbuf") else []
+    cmd = stdbuf + [exe, "-in", str(BED_IN), "-log", "none", "-nocite", "-var", "dt", repr(dt), "-var", "nswell", str(steps),
+           "-var", "pre", pre, "-var", "every", str(every)]
+    if ranks > 1:
+        mpirun = [shutil.which("mpirun") or "mpirun"]
+        if os.geteuid() == 0:
+            mpirun += ["--allow-run-as-root", "--oversubscribe"]
+        cmd = mpirun + ["-np", str(ranks)] + cmd
+    marks, beds, loops = {}, {}, []
+    tail = []
+    with tempfile.TemporaryDirectory() as work:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, cwd=work, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+        swelling = False
+        for line in proc.stdout:
+            now = time.perf_counter()
+            if line.startswith("MARK "):
+                name = line.split()[1]
+                marks[name] = now - t0
+                swelling = name == "SWELL_START"
+            elif line.startswith("BED "):
+                m = BED_RE.match(line.strip())
+                beds[m.group(1)] = {k: float(v) if "+" not in v else v for k, v in
+                                    (kv.split("=", 1) for kv in m.group(2).split())}
+            elif line.startswith("Loop time of") and swelling:
+                loops.append(float(line.split()[3]))
+            tail.append(line)
+            tail = tail[-40:]
+        rc = proc.wait()
+        process = time.perf_counter() - t0
+    if rc != 0 or "SWELL_END" not in marks:
+        raise RuntimeError(f"LIGGGHTS failed ({rc}):\n{''.join(tail)}")
+    return {"code": "LIGGGHTS", "ranks": ranks, "steps": steps, "dt": dt, "spheres": SPHERES, "pre": pre,
+            "every": every, "swell_s": marks["SWELL_END"] - marks["SWELL_START"], "loop_s": sum(loops),
+            "chunks": len(loops), "settle_s": marks["SETTLE_END"] - marks["SETTLE_START"], "process_s": process,
+            "settled": beds.get("settled"), "swollen": beds.get("swollen")}
+
+
+# --------------------------------------------------------------------------- report
+def label(r: dict) -> str:
+    if r["code"] == "LIGGGHTS":
+        return f"LIGGGHTS {r['ranks']} rank{'s' if r['ranks'] > 1 else ''}" + (" (pre no)" if r["pre"] == "no" else "")
+    return f"taichi_dem {r['threads']} thread{'s' if r['threads'] > 1 else ''}"
+
+
+def table(results: list[dict]) -> str:
+    rows = ["| run | config | load avg before | swell wall (s) | particle-steps/s | LIGGGHTS loop only (s) | "
+            "settle (s) | process (s) | zmax after (m) |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        loop = f"{r['loop_s']:.2f}" if r["code"] == "LIGGGHTS" else "-"
+        zmax = (r.get("swollen") or {}).get("zmax", float("nan"))
+        rows.append(f"| {r['repeat']} | {label(r)} | {r['load_before']:.2f} | {r['swell_s']:.2f} | "
+                    f"{SPHERES * r['steps'] / r['swell_s']:.3g} | {loop} | {r['settle_s']:.2f} | "
+                    f"{r['process_s']:.2f} | {zmax:.4f} |")
+    return "\n".join(rows)
+
+
+def ratios(results: list[dict]) -> dict:
+    """LIGGGHTS swell wall / ours, per repeat (pairs run next to each other) and median."""
+    out = {}
+    repeats = sorted({r["repeat"] for r in results})
+    pairs = {"LIGGGHTS 1 rank / ours 1 thread": (("LIGGGHTS", 1), ("taichi_dem", 1)),
+             "LIGGGHTS 2 ranks / ours 2 threads": (("LIGGGHTS", 2), ("taichi_dem", 2)),
+             "LIGGGHTS 2 ranks / ours 1 thread": (("LIGGGHTS", 2), ("taichi_dem", 1))}
+
+    def find(rep, code, n):
+        for r in results:
+            if r["repeat"] == rep and r["code"] == code and (r.get("ranks") if code == "LIGGGHTS" else r.get("threads")) == n \
+                    and r.get("pre", "yes") == "yes":
+                return r
+        return None
+
+    for name, ((c1, n1), (c2, n2)) in pairs.items():
+        for key in ("swell_s", "process_s"):
+            vals = []
+            for rep in repeats:
+                a, b = find(rep, c1, n1), find(rep, c2, n2)
+                if a and b:
+                    vals.append(a[key] / b[key])
+            if vals:
+                out.setdefault(name, {})[key] = {"per_repeat": vals, "median": statistics.median(vals)}
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--steps", type=int, default=5000, help="soaking steps for each code (default 5000 = 2.03 s)")
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--ranks", type=int, action="append", help="LIGGGHTS MPI ranks (repeatable; default 1 and 2)")
+    ap.add_argument("--threads", type=int, action="append", help="our CPU threads (repeatable; default 1 and 2)")
+    ap.add_argument("--liggghts-pre", default="yes", choices=["yes", "no"],
+                    help="LIGGGHTS re-init between the 10-step chunks (yes: neighbour cutoff and ghost radii follow "
+                         "the growing spheres; no: faster, but the cutoff stays at the dry radii)")
+    ap.add_argument("--every", type=int, default=10, help="LIGGGHTS steps between radius updates (default 10)")
+    ap.add_argument("--json", default=str(ROOT / "runs" / "vs_liggghts.json"), help="where to write the results")
+    ap.add_argument("--ours-child", nargs=2, type=int, metavar=("STEPS", "THREADS"), help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.ours_child:
+        ours_child(*args.ours_child)
+        return 0
+    if liggghts_binary() is None:
+        print("LIGGGHTS not found: apt-get install -y liggghts", file=sys.stderr)
+        return 2
+    ranks = args.ranks or [1, 2]
+    threads = args.threads or [1, 2]
+    sys.path.insert(0, str(ROOT))
+    import taichi_dem
+
+    dt = taichi_dem.load_case(str(CASE)).time_step()
+    print(f"machine: {machine()}\nSR 2 bed, {SPHERES} spheres, dt = {dt:.6g} s, {args.steps} soaking steps "
+          f"({args.steps * dt:.3g} s of soaking), LIGGGHTS pre {args.liggghts_pre}, radius set every {args.every} steps",
+          flush=True)
+    order = []
+    for i in range(max(len(ranks), len(threads))):
+        if i < len(threads):
+            order.append(("ours", threads[i]))
+        if i < len(ranks):
+            order.append(("liggghts", ranks[i]))
+    results = []
+    for rep in range(1, args.repeats + 1):
+        for kind, n in order:
+            before = load()
+            r = run_ours(args.steps, n) if kind == "ours" else run_liggghts(args.steps, n, dt, args.liggghts_pre,
+                                                                              args.every)
+            r["repeat"], r["load_before"] = rep, before
+            results.append(r)
+            print(f"  repeat {rep}: {label(r):24s} load {before:.2f}  swell {r['swell_s']:.2f} s  "
+                  f"({SPHERES * r['steps'] / r['swell_s']:.3g} particle-steps/s)  process {r['process_s']:.2f} s",
+                  flush=True)
+    print()
+    print(table(results))
+    rat = ratios(results)
+    print()
+    for name, d in rat.items():
+        sw, pr = d.get("swell_s"), d.get("process_s")
+        print(f"{name}: swell wall ratio median {sw['median']:.2f} (per repeat "
+              f"{', '.join(f'{v:.2f}' for v in sw['per_repeat'])}); whole process {pr['median']:.2f}")
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps({"machine": machine(), "steps": args.steps, "dt": dt,
+                                           "liggghts_pre": args.liggghts_pre, "every": args.every,
+                                           "results": results, "ratios": rat}, indent=2))
+    print(f"\nwritten: {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
