@@ -317,6 +317,37 @@ def group_wall_times(timings: dict, result: GroupResult) -> tuple[float, int]:
     return total, n
 
 
+def run_time_table(results: list[GroupResult], timings: dict) -> list[str]:
+    """Appendix: each run's wall time, split into soaking (from run.json) and the rest
+    (start-up and Taichi compilation, preparation, renders and plots)."""
+    import json
+
+    rows = []
+    for result in results:
+        for c in result.cases:
+            for seed, folder in zip(c.seeds, c.folders):
+                rec = timings.get("runs", {}).get(f"{c.name}/seed{seed}")
+                try:
+                    meta = json.loads((Path(folder) / "run.json").read_text())
+                except (OSError, ValueError):
+                    meta = {}
+                soak = meta.get("wall_time", math.nan)
+                dt = meta.get("time", {}).get("dt", math.nan)
+                end = meta.get("time", {}).get("end", math.nan)
+                count = sum(sp.get("count", 0) for sp in meta.get("species", []))
+                total = rec["wall_s"] if rec else math.nan
+                rows.append(f"| `{c.name}` | {seed} | {count} | {_f(end / dt if dt else math.nan, 3)} | "
+                            f"{_f(total, 3)} | {_f(soak, 3)} | {_f(total - soak, 3)} |")
+    if not rows:
+        return []
+    return ["## Where the time goes", "",
+            "Per run: spheres, soaking steps, wall time of the whole run (s), of the soaking loop alone "
+            "(`run.json` `wall_time`), and the rest (Python and Taichi start-up and kernel compilation, "
+            "generation and settling, frames, renders and plots).", "",
+            "| case | seed | spheres | soaking steps | run (s) | soaking (s) | rest (s) |",
+            "|---|---|---|---|---|---|---|", *rows, ""]
+
+
 def write_report(path: Path, results: list[GroupResult], figures: dict[str, list[Path]], timings: dict,
                  command: str, quick: bool, seeds: int, root: Path) -> Path:
     machine = machine_description()
@@ -345,6 +376,14 @@ def write_report(path: Path, results: list[GroupResult], figures: dict[str, list
                   f"{last['runs_skipped']} skipped as complete). Per group below: the sum of its runs' wall "
                   "times (each run on one core, including Taichi compilation, bed preparation and writing "
                   "frames, renders and plots).", ""]
+        if last.get("load_average_mean") is not None:
+            lines += [f"Machine load during that invocation (1-minute load average, sampled every 5 s): mean "
+                      f"{last['load_average_mean']:.1f}, max {last['load_average_max']:.1f} on "
+                      f"{last.get('cores', machine['nproc'])} cores; our own jobs account for {last['jobs']}. "
+                      "A higher load means other work shared the cores and the wall times are inflated "
+                      "accordingly.", ""]
+        else:
+            lines += ["The machine load during that invocation was not recorded.", ""]
     total_runs = 0.0
     summary_rows = []
     for result in results:
@@ -384,5 +423,6 @@ def write_report(path: Path, results: list[GroupResult], figures: dict[str, list
         lines += [f"**Wall time**: {wall:.0f} s over {n} runs (sum of single-core run times) on the machine "
                   "above.", ""]
         lines += ["**Against the study**:", "", findings_table(findings(result, quick)), ""]
+    lines += run_time_table(results, timings)
     path.write_text("\n".join(lines).rstrip() + "\n")
     return path

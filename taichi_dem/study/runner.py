@@ -13,7 +13,9 @@ is deleted and its run restarts from the beginning: the engine keeps no checkpoi
 so "resuming" a study means rerunning its incomplete runs, never continuing one.
 
 Jobs start longest first (estimated from spheres x steps) so that the long runs do not
-all end up at the tail.  Wall times are kept in ``OUT/timings.json``.
+all end up at the tail.  Wall times are kept in ``OUT/timings.json``, with the
+machine's 1-minute load average sampled every 5 s while runs go (a load above the
+number of jobs means other work shared the cores and inflated the wall times).
 """
 from __future__ import annotations
 
@@ -157,7 +159,12 @@ def run_jobs(jobs: list[RunJob], out: Path, parallel: int = 1, echo=print) -> li
     logs.mkdir(exist_ok=True)
     running: list[tuple[RunJob, subprocess.Popen, float, Path, object]] = []
     started_all = time.perf_counter()
+    load_samples: list[float] = []
+    next_load_sample = started_all
     while pending or running:
+        if hasattr(os, "getloadavg") and time.perf_counter() >= next_load_sample:
+            load_samples.append(os.getloadavg()[0])  # machine load: other users inflate wall times
+            next_load_sample += 5.0
         while pending and len(running) < parallel:
             job = pending.pop(0)
             job.folder.parent.mkdir(parents=True, exist_ok=True)
@@ -193,6 +200,9 @@ def run_jobs(jobs: list[RunJob], out: Path, parallel: int = 1, echo=print) -> li
         "elapsed_s": elapsed, "jobs": parallel, "runs_executed": len(executed),
         "runs_skipped": len(outcomes) - len(executed),
         "groups": sorted({o.job.spec.group for o in outcomes.values()}),
+        "load_average_mean": (sum(load_samples) / len(load_samples)) if load_samples else None,
+        "load_average_max": max(load_samples) if load_samples else None,
+        "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
     })
     write_json_atomic(out / TIMINGS_NAME, timings)
     return [outcomes[j.key] for j in jobs]
