@@ -370,20 +370,29 @@ def write_report(path: Path, results: list[GroupResult], figures: dict[str, list
     ]
     invocations = [i for i in timings.get("invocations", []) if i.get("runs_executed")]
     if invocations:
-        last = invocations[-1]
-        lines += [f"**Wall time**: the last invocation that ran simulations took {last['elapsed_s']:.0f} s "
-                  f"elapsed with {last['jobs']} parallel jobs ({last['runs_executed']} runs executed, "
-                  f"{last['runs_skipped']} skipped as complete). Per group below: the sum of its runs' wall "
-                  "times (each run on one core, including Taichi compilation, bed preparation and writing "
-                  "frames, renders and plots).", ""]
-        if last.get("load_average_mean") is not None:
-            lines += [f"Machine load during that invocation (1-minute load average, sampled every 5 s): mean "
-                      f"{last['load_average_mean']:.1f}, max {last['load_average_max']:.1f} on "
-                      f"{last.get('cores', machine['nproc'])} cores; our own jobs account for {last['jobs']}. "
-                      "A higher load means other work shared the cores and the wall times are inflated "
-                      "accordingly.", ""]
+        parts = []
+        for inv in invocations:
+            load = (f", machine load mean {inv['load_average_mean']:.1f} / max {inv['load_average_max']:.1f} "
+                    f"on {inv.get('cores', machine['nproc'])} cores" if inv.get("load_average_mean") is not None
+                    else ", machine load not recorded")
+            parts.append(f"{inv['elapsed_s']:.0f} s elapsed with {inv['jobs']} parallel jobs "
+                         f"({inv['runs_executed']} runs executed, {inv['runs_skipped']} skipped as complete"
+                         f"{load}; finished {inv.get('finished', '?')})")
+        lines += ["**Wall time**: " + ("the call that ran the simulations took " + parts[0] if len(parts) == 1 else
+                                       "the calls that ran simulations took: " + "; then ".join(parts)) + ". "
+                  "Per group below: the sum of its runs' wall times (each run on one core, including Taichi "
+                  "compilation, bed preparation and writing frames, renders and plots). The load is the "
+                  "1-minute load average sampled every 5 s: above the number of jobs, other work shared the "
+                  "cores and the wall times are inflated accordingly.", ""]
+    codes = [r.get("code") for r in timings.get("runs", {}).values()]
+    known = sorted({c for c in codes if c})
+    if codes:
+        if len(known) == 1 and all(codes):
+            lines += [f"**Code**: every run started from the same package sources (hash `{known[0]}`).", ""]
         else:
-            lines += ["The machine load during that invocation was not recorded.", ""]
+            lines += [f"**Code**: the runs started from {len(known)} different package-source versions"
+                      + (f" ({sum(1 for c in codes if not c)} runs without a record)" if not all(codes) else "")
+                      + ": the sources changed while the study ran, so runs may differ in engine version.", ""]
     total_runs = 0.0
     summary_rows = []
     for result in results:

@@ -118,6 +118,19 @@ def make_jobs(specs: list[CaseSpec], seeds: int, out: Path, cases_dir: Path,
     return jobs
 
 
+def package_source_hash() -> str:
+    """A short hash of the package's Python sources now: runs that started with
+    different hashes ran different code (e.g. an engine edited while a study ran)."""
+    import hashlib
+
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:12]
+
+
 def read_timings(out: Path) -> dict:
     path = out / TIMINGS_NAME
     if path.is_file():
@@ -160,6 +173,7 @@ def run_jobs(jobs: list[RunJob], out: Path, parallel: int = 1, echo=print) -> li
     running: list[tuple[RunJob, subprocess.Popen, float, Path, object]] = []
     started_all = time.perf_counter()
     load_samples: list[float] = []
+    code_hashes: dict[str, str] = {}
     next_load_sample = started_all
     while pending or running:
         if hasattr(os, "getloadavg") and time.perf_counter() >= next_load_sample:
@@ -173,6 +187,7 @@ def run_jobs(jobs: list[RunJob], out: Path, parallel: int = 1, echo=print) -> li
             echo(f"run  {job.key} -> {job.folder}")
             proc = subprocess.Popen(job.command(threads), stdout=fh, stderr=subprocess.STDOUT,
                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
+            code_hashes[job.key] = package_source_hash()
             running.append((job, proc, time.perf_counter(), log_path, fh))
         time.sleep(0.1)
         still = []
@@ -186,7 +201,7 @@ def run_jobs(jobs: list[RunJob], out: Path, parallel: int = 1, echo=print) -> li
             ok = rc == 0 and job.status() == "complete"
             outcomes[job.key] = RunOutcome(job, "complete" if ok else "failed", wall, log_path)
             if ok:
-                timings["runs"][job.key] = {"wall_s": wall, "group": job.spec.group,
+                timings["runs"][job.key] = {"wall_s": wall, "group": job.spec.group, "code": code_hashes[job.key],
                                             "finished": datetime.datetime.now().isoformat(timespec="seconds")}
                 write_json_atomic(out / TIMINGS_NAME, timings)
                 echo(f"done {job.key} in {wall:.1f} s")
