@@ -40,6 +40,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 BED_IN = ROOT / "benchmarks" / "liggghts" / "sr2_bed.in"
+FROM_DATA_IN = ROOT / "benchmarks" / "liggghts" / "sr2_from_data.in"
 CASE = ROOT / "cases" / "mixed_sr2.toml"
 SPHERES = 2247
 
@@ -61,7 +62,7 @@ def machine() -> str:
 
 
 # ----------------------------------------------------------------------------- ours
-def ours_child(steps: int, threads: int) -> None:
+def ours_child(steps: int, threads: int, bed_out: str | None = None) -> None:
     """Runs in the child process: prepare, warm up, time the soaking steps, print JSON."""
     start = time.perf_counter()
     import numpy as np
@@ -76,6 +77,8 @@ def ours_child(steps: int, threads: int) -> None:
     settle = time.perf_counter() - t0
     p = sim.particles()
     settled = bed_state(p, case)
+    if bed_out:
+        write_liggghts_data(p, case, bed_out)
     sim.step(2)  # compiles the soaking kernel
     ti.sync()
     t0 = time.perf_counter()
@@ -100,8 +103,31 @@ def bed_state(p, case) -> dict:
             "fine": int(fine.sum()), "coarse": int((~fine).sum())}
 
 
-def run_ours(steps: int, threads: int) -> dict:
+def write_liggghts_data(p, case, path: str) -> None:
+    """Our settled bed as a LIGGGHTS data file (atom_style granular; type 1 fine, 2 coarse)."""
+    fine_species = min(range(len(case.species)), key=lambda s: case.species[s].radius)
+    lo, hi = [float(c) for c in case.box.lower], [float(c) for c in case.box.upper]
+    n = len(p["x"])
+    lines = ["taichi_dem settled SR 2 bed", "", f"{n} atoms", "3 atom types", "",
+             f"{lo[0]!r} {hi[0]!r} xlo xhi", f"{lo[1]!r} {hi[1]!r} ylo yhi", f"{lo[2]!r} {hi[2]!r} zlo zhi", "",
+             "Atoms", ""]
+    for i in range(n):
+        t = 1 if p["species"][i] == fine_species else 2
+        r = float(p["radius"][i])
+        density = float(p["mass"][i]) / (4.0 / 3.0 * 3.141592653589793 * r ** 3)
+        x = [float(c) for c in p["x"][i]]
+        lines.append(f"{i + 1} {t} {2 * r!r} {density!r} {x[0]!r} {x[1]!r} {x[2]!r}")
+    lines += ["", "Velocities", ""]
+    for i in range(n):
+        v, w = [float(c) for c in p["v"][i]], [float(c) for c in p["omega"][i]]
+        lines.append(f"{i + 1} {v[0]!r} {v[1]!r} {v[2]!r} {w[0]!r} {w[1]!r} {w[2]!r}")
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
+def run_ours(steps: int, threads: int, bed_out: str | None = None) -> dict:
     cmd = [sys.executable, str(Path(__file__).resolve()), "--ours-child", str(steps), str(threads)]
+    if bed_out:
+        cmd += ["--bed-out", bed_out]
     t0 = time.perf_counter()
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     process = time.perf_counter() - t0
@@ -121,12 +147,16 @@ def liggghts_binary() -> str | None:
 BED_RE = re.compile(r"BED (\w+) (.*)")
 
 
-def run_liggghts(steps: int, ranks: int, dt: float, pre: str = "yes", every: int = 10) -> dict:
+def run_liggghts(steps: int, ranks: int, dt: float, pre: str = "yes", every: int = 10,
+                 data: str | None = None) -> dict:
+    """LIGGGHTS on sr2_bed.in (its own random bed), or on sr2_from_data.in from ``data``."""
     exe = liggghts_binary()
     # stdbuf: line-buffered stdout, so the MARK lines arrive (and are timestamped) when printed
     stdbuf = [shutil.which("stdbuf"), "-oL"] if shutil.which("stdbuf") else []
-    cmd = stdbuf + [exe, "-in", str(BED_IN), "-log", "none", "-nocite", "-var", "dt", repr(dt), "-var", "nswell", str(steps),
-           "-var", "pre", pre, "-var", "every", str(every)]
+    cmd = stdbuf + [exe, "-in", str(FROM_DATA_IN if data else BED_IN), "-log", "none", "-nocite", "-var", "dt", repr(dt),
+                    "-var", "nswell", str(steps), "-var", "pre", pre, "-var", "every", str(every)]
+    if data:
+        cmd += ["-var", "data", str(Path(data).resolve())]
     if ranks > 1:
         mpirun = [shutil.which("mpirun") or "mpirun"]
         if os.geteuid() == 0:
@@ -157,6 +187,7 @@ def run_liggghts(steps: int, ranks: int, dt: float, pre: str = "yes", every: int
     if rc != 0 or "SWELL_END" not in marks:
         raise RuntimeError(f"LIGGGHTS failed ({rc}):\n{''.join(tail)}")
     return {"code": "LIGGGHTS", "ranks": ranks, "steps": steps, "dt": dt, "spheres": SPHERES, "pre": pre,
+            "bed": "ours (same bed)" if data else "own random bed",
             "every": every, "swell_s": marks["SWELL_END"] - marks["SWELL_START"], "loop_s": sum(loops),
             "chunks": len(loops), "settle_s": marks["SETTLE_END"] - marks["SETTLE_START"], "process_s": process,
             "settled": beds.get("settled"), "swollen": beds.get("swollen")}
@@ -220,10 +251,14 @@ def main(argv=None) -> int:
                          "the growing spheres; no: faster, but the cutoff stays at the dry radii)")
     ap.add_argument("--every", type=int, default=10, help="LIGGGHTS steps between radius updates (default 10)")
     ap.add_argument("--json", default=str(ROOT / "runs" / "vs_liggghts.json"), help="where to write the results")
+    ap.add_argument("--same-bed", action="store_true",
+                    help="LIGGGHTS soaks our settled bed (written by our run just before it, as a data file; "
+                         "tangential springs start at zero) instead of generating and settling its own")
     ap.add_argument("--ours-child", nargs=2, type=int, metavar=("STEPS", "THREADS"), help=argparse.SUPPRESS)
+    ap.add_argument("--bed-out", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.ours_child:
-        ours_child(*args.ours_child)
+        ours_child(*args.ours_child, bed_out=args.bed_out)
         return 0
     if liggghts_binary() is None:
         print("LIGGGHTS not found: apt-get install -y liggghts", file=sys.stderr)
@@ -235,7 +270,8 @@ def main(argv=None) -> int:
 
     dt = taichi_dem.load_case(str(CASE)).time_step()
     print(f"machine: {machine()}\nSR 2 bed, {SPHERES} spheres, dt = {dt:.6g} s, {args.steps} soaking steps "
-          f"({args.steps * dt:.3g} s of soaking), LIGGGHTS pre {args.liggghts_pre}, radius set every {args.every} steps",
+          f"({args.steps * dt:.3g} s of soaking), LIGGGHTS pre {args.liggghts_pre}, radius set every {args.every} steps"
+          + (", LIGGGHTS soaks our settled bed" if args.same_bed else ", each code its own random bed"),
           flush=True)
     order = []
     for i in range(max(len(ranks), len(threads))):
@@ -244,11 +280,15 @@ def main(argv=None) -> int:
         if i < len(ranks):
             order.append(("liggghts", ranks[i]))
     results = []
+    scratch = tempfile.TemporaryDirectory()
+    bed_file = str(Path(scratch.name) / "bed.data") if args.same_bed else None
     for rep in range(1, args.repeats + 1):
         for kind, n in order:
             before = load()
-            r = run_ours(args.steps, n) if kind == "ours" else run_liggghts(args.steps, n, dt, args.liggghts_pre,
-                                                                              args.every)
+            if kind == "ours":
+                r = run_ours(args.steps, n, bed_out=bed_file)
+            else:
+                r = run_liggghts(args.steps, n, dt, args.liggghts_pre, args.every, data=bed_file)
             r["repeat"], r["load_before"] = rep, before
             results.append(r)
             print(f"  repeat {rep}: {label(r):24s} load {before:.2f}  swell {r['swell_s']:.2f} s  "
@@ -265,6 +305,7 @@ def main(argv=None) -> int:
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps({"machine": machine(), "steps": args.steps, "dt": dt,
                                            "liggghts_pre": args.liggghts_pre, "every": args.every,
+                                           "same_bed": args.same_bed,
                                            "results": results, "ratios": rat}, indent=2))
     print(f"\nwritten: {args.json}")
     return 0
