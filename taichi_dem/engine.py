@@ -20,6 +20,7 @@ from . import integrator
 from .config import Case
 from .contact.model import ContactModel
 from .errors import CapacityError
+from .fields import FieldAllocator
 from .grid import NeighbourGrid, choose_layout, estimate_capacity
 from .state import ParticleState
 from .swelling import SwellingLaw
@@ -52,17 +53,25 @@ class Engine:
         self.case = case
         self.mode = choose_mode(case, count, arch)
         self.capacity = capacity or capacity_for(case)
-        self.state = ParticleState(count)
-        self.contact = ContactModel(case)
+        self.fields = FieldAllocator()
+        self.state = ParticleState(count, self.fields)
+        self.contact = ContactModel(case, self.fields)
         smallest_cell = 2.0 * max(sp.radius for sp in case.species) + case.contact.skin_fraction * min(
             sp.radius for sp in case.species)
         self.grid_layout = choose_layout(case.contact.grid, count, case.box.lower, case.box.upper, smallest_cell)
-        self.grid = NeighbourGrid(self.state, self.capacity, case.contact.skin_fraction, case.box.lower,
-                                  case.box.upper, self.grid_layout, smallest_cell)
+        self.grid = NeighbourGrid(self.state, self.fields, self.capacity, case.contact.skin_fraction,
+                                  case.box.lower, case.box.upper, self.grid_layout, smallest_cell)
         self.walls = Walls(case.box, self.contact, self.state, self.grid.wall_springs)
-        self.swelling = SwellingLaw(case)
+        self.swelling = SwellingLaw(case, self.fields)
         self.gravity = ti.Vector(list(case.gravity))
-        self.steps_done = ti.field(ti.i32, shape=())
+        self.steps_done = self.fields.field(ti.i32)
+        self.fields.finalize()
+        for part in (self.state, self.contact, self.grid, self.swelling):
+            part.initialise()
+
+    def close(self) -> None:
+        """Free the engine's fields (its SNode tree); the engine is unusable after."""
+        self.fields.destroy()
 
     # ------------------------------------------------------------ per-sphere phases
     @ti.func
@@ -199,9 +208,16 @@ class Engine:
         if steps <= 0:
             return
         if self.mode == "fused":
-            self.steps_done[None] = steps_done_before
-            self.advance_fused(steps, soak_start, dt, int(swelling_on))
-            self._raise_on_overflow()
+            # Launches of at most execution.steps_per_launch steps: long enough that a
+            # launch's cost vanishes, short enough that Ctrl-C and progress stay live.
+            chunk = self.case.execution.steps_per_launch
+            done = 0
+            while done < steps:
+                n = min(chunk, steps - done)
+                self.steps_done[None] = steps_done_before + done
+                self.advance_fused(n, soak_start, dt, int(swelling_on))
+                self._raise_on_overflow()
+                done += n
             return
         for s in range(1, steps + 1):
             self.begin_steps(soak_start + (steps_done_before + s) * dt, dt, int(swelling_on))

@@ -52,8 +52,8 @@ def choose_layout(requested: str, count: int, lower, upper, smallest_cell: float
 
 @ti.data_oriented
 class NeighbourGrid:
-    def __init__(self, state, capacity: int, skin_fraction: float, lower, upper=None, layout: str = "hashed",
-                 smallest_cell: float = 0.0):
+    def __init__(self, state, alloc, capacity: int, skin_fraction: float, lower, upper=None,
+                 layout: str = "hashed", smallest_cell: float = 0.0):
         n = state.count
         self.state = state
         self.capacity = capacity
@@ -68,29 +68,32 @@ class NeighbourGrid:
             self.bucket_count = bucket_count_for(n)
             self.extent = ti.Vector([1.0, 1.0, 1.0])
         self.limits = ti.Vector(list(self.cell_limits))
-        self.cells_per_axis = ti.Vector.field(3, ti.i32, shape=())
+        self.cells_per_axis = alloc.vector(3, ti.i32, ())
         self.origin = ti.Vector(list(lower))
-        self.bucket_size = ti.field(ti.i32, shape=self.bucket_count)
-        self.bucket_start = ti.field(ti.i32, shape=self.bucket_count)
-        self.bucket_fill = ti.field(ti.i32, shape=self.bucket_count)
-        self.sphere_bucket = ti.field(ti.i32, shape=n)
-        self.sorted_spheres = ti.field(ti.i32, shape=n)
-        self.neighbour_count = ti.field(ti.i32, shape=n)
-        self.neighbours = ti.field(ti.i32, shape=(n, capacity))
-        self.springs = ti.Vector.field(3, ti.f64, shape=(n, capacity))
-        self.new_count = ti.field(ti.i32, shape=n)
-        self.new_neighbours = ti.field(ti.i32, shape=(n, capacity))
-        self.new_springs = ti.Vector.field(3, ti.f64, shape=(n, capacity))
-        self.wall_springs = ti.Vector.field(3, ti.f64, shape=(n, 6))
-        self.x_at_build = ti.Vector.field(3, ti.f64, shape=n)
-        self.r_at_build = ti.field(ti.f64, shape=n)
+        self.bucket_size = alloc.field(ti.i32, self.bucket_count)
+        self.bucket_start = alloc.field(ti.i32, self.bucket_count)
+        self.bucket_fill = alloc.field(ti.i32, self.bucket_count)
+        self.sphere_bucket = alloc.field(ti.i32, n)
+        self.sorted_spheres = alloc.field(ti.i32, n)
+        self.neighbour_count = alloc.field(ti.i32, n)
+        self.neighbours = ti.field(ti.i32)
+        self.springs = ti.Vector.field(3, ti.f64)
+        alloc.place((n, capacity), self.neighbours, self.springs)  # a pair's index and spring together
+        self.new_count = alloc.field(ti.i32, n)
+        self.new_neighbours = alloc.field(ti.i32, (n, capacity))
+        self.new_springs = alloc.vector(3, ti.f64, (n, capacity))
+        self.wall_springs = alloc.vector(3, ti.f64, (n, 6))
+        self.x_at_build = alloc.vector(3, ti.f64, n)
+        self.r_at_build = alloc.field(ti.f64, n)
         # Scalars: cell edge and skin of the current lists, skin used since the build,
         # the largest list length needed when over capacity (0 = fine), rebuild count.
-        self.cell_size = ti.field(ti.f64, shape=())
-        self.skin = ti.field(ti.f64, shape=())
-        self.skin_used = ti.field(ti.f64, shape=())
-        self.overflow_needed = ti.field(ti.i32, shape=())
-        self.rebuild_count = ti.field(ti.i32, shape=())
+        self.cell_size = alloc.field(ti.f64, ())
+        self.skin = alloc.field(ti.f64, ())
+        self.skin_used = alloc.field(ti.f64, ())
+        self.overflow_needed = alloc.field(ti.i32, ())
+        self.rebuild_count = alloc.field(ti.i32, ())
+
+    def initialise(self) -> None:
         self.skin_used[None] = 1e300  # forces a build before the first step
 
     # ------------------------------------------------------------ cells

@@ -48,6 +48,10 @@ class Simulation:
             self._load_explicit()  # nothing to prepare: the bed is given
             self.prepared = True
 
+    def close(self) -> None:
+        """Free the device fields; the simulation cannot step afterwards."""
+        self.engine.close()
+
     # ------------------------------------------------------------ preparation
     def prepare(self, frame_writer=None) -> None:
         """Make the bed: generation and settling (swelling off), or load explicit

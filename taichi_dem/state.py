@@ -10,22 +10,29 @@ class ParticleState:
     torque, radius, dry radius (before soaking), dry mass, mass, moment of inertia,
     species.  SI units throughout."""
 
-    def __init__(self, count: int, dtype=ti.f64):
+    def __init__(self, count: int, alloc, dtype=ti.f64):
         if count <= 0:
             raise ValueError("a state needs at least one particle")
         self.count = count
-        vec = lambda: ti.Vector.field(3, dtype, shape=count)
+        vec = lambda: ti.Vector.field(3, dtype)
         self.x, self.v, self.omega, self.force, self.torque = vec(), vec(), vec(), vec(), vec()
-        self.radius = ti.field(dtype, shape=count)
-        self.dry_radius = ti.field(dtype, shape=count)
-        self.dry_mass = ti.field(dtype, shape=count)
-        self.mass = ti.field(dtype, shape=count)
-        self.inertia = ti.field(dtype, shape=count)
-        self.species = ti.field(ti.i32, shape=count)
+        self.radius = ti.field(dtype)
+        self.dry_radius = ti.field(dtype)
+        self.dry_mass = ti.field(dtype)
+        self.mass = ti.field(dtype)
+        self.inertia = ti.field(dtype)
+        self.species = ti.field(ti.i32)
+        # What a contact reads of its partner j sits together (one record per sphere),
+        # and so do the loads a contact writes.
+        alloc.place(count, self.x, self.v, self.omega, self.radius, self.mass, self.species)
+        alloc.place(count, self.force, self.torque)
+        alloc.place(count, self.dry_radius, self.dry_mass, self.inertia)
         # Spheres 0..active-1 take part; the rest wait (a layered bed adds its upper
         # layers later without a new state).
-        self.active = ti.field(ti.i32, shape=())
-        self.active[None] = count
+        self.active = alloc.field(ti.i32)
+
+    def initialise(self) -> None:
+        self.active[None] = self.count
 
     def load(self, x, v, omega, radius, dry_radius, dry_mass, mass, species):
         self.x.from_numpy(np.asarray(x, dtype=np.float64))

@@ -39,14 +39,17 @@ def mass_for(dry_mass, dry_radius, radius, rule: str):
 class SwellingLaw:
     """Per-species swelling parameters on the device."""
 
-    def __init__(self, case: Case):
+    def __init__(self, case: Case, alloc):
         n = len(case.species)
-        self.law = ti.field(ti.i32, shape=n)
-        self.rate = ti.field(ti.f64, shape=n)
-        self.cube_minus_one = ti.field(ti.f64, shape=n)
-        self.mass_rule = ti.field(ti.i32, shape=n)
+        self.case = case
+        self.law = alloc.field(ti.i32, n)
+        self.rate = alloc.field(ti.f64, n)
+        self.cube_minus_one = alloc.field(ti.f64, n)
+        self.mass_rule = alloc.field(ti.i32, n)
         self.active = any(s.swelling.law != "none" for s in case.species)
-        for k, s in enumerate(case.species):
+
+    def initialise(self) -> None:
+        for k, s in enumerate(self.case.species):
             self.law[k] = LAW_EXPONENTIAL if s.swelling.law == "exponential" else LAW_NONE
             self.rate[k] = s.swelling.rate
             self.cube_minus_one[k] = s.swelling.diameter_ratio ** 3 - 1.0

@@ -57,13 +57,16 @@ class ContactModel:
     """Hertz-Mindlin with tangential history; compile-time options from the case:
     ``tangential`` ("history" or "increment") and ``clip_normal_force``."""
 
-    def __init__(self, case: Case):
+    def __init__(self, case: Case, alloc):
         self.store_force = case.contact.tangential == "increment"
         self.clip_normal = case.contact.clip_normal_force
-        for name, values in parameter_tables(case).items():
-            table = ti.field(ti.f64, shape=values.shape)
-            table.from_numpy(values)
-            setattr(self, name, table)
+        self._tables = parameter_tables(case)
+        for name, values in self._tables.items():
+            setattr(self, name, alloc.field(ti.f64, values.shape))
+
+    def initialise(self) -> None:
+        for name, values in self._tables.items():
+            getattr(self, name).from_numpy(values)
 
     @ti.func
     def force(self, overlap, normal_dir, relative_velocity, omega_i, omega_j, radius_i, radius_j,
