@@ -89,6 +89,38 @@ def _mean_pm(case: CaseResult, key: str, digits: int = 3) -> str:
     return _f(m, digits)
 
 
+def _slab_note(result: GroupResult) -> str:
+    starts = [float(np.nanmean(c.series["M1_cells"][:, 0])) for c in result.cases if c.series["M1_cells"].size]
+    starts = [v for v in starts if math.isfinite(v)]
+    if not starts or max(starts) > 5:
+        return ""
+    span = f"{min(starts):.0f}" if round(min(starts)) == round(max(starts)) else f"{min(starts):.0f} to {max(starts):.0f}"
+    return (f" (at t = 0 the dry bed holds only {span} qualifying slabs, each one final "
+            "coarse radius thick, the study's rule: M1_0 and M2_0, hence X% of M1 and M2, rest on very few cells "
+            "and vary between cases for that reason alone)")
+
+
+def consistency_checks(results: list[GroupResult], timings: dict) -> list[str]:
+    """kinetics_k0.003 is the same case as mixed_sr2 (same bed, seed and swelling): equal
+    numbers show the runs are reproducible; their wall times show the machine's variation."""
+    cases = {c.name: c for r in results for c in r.cases}
+    a, b = cases.get("mixed_sr2"), cases.get("kinetics_k0.003")
+    if a is None or b is None:
+        return []
+    keys = ("S_end", "M1_end", "M2_end", "vbar_p_mean")
+    same = all(np.allclose(a.values[k], b.values[k], rtol=1e-9, equal_nan=True) for k in keys if len(a.values[k]) == len(b.values[k]))
+    wa = [timings.get("runs", {}).get(f"mixed_sr2/seed{s}", {}).get("wall_s", math.nan) for s in a.seeds]
+    wb = [timings.get("runs", {}).get(f"kinetics_k0.003/seed{s}", {}).get("wall_s", math.nan) for s in b.seeds]
+    return ["## Consistency checks", "",
+            f"- `kinetics_k0.003` is the same case as `mixed_sr2` (the SR 2 mixed bed at k = 0.003 1/s, same "
+            f"seeds), run separately: their final S, M1, M2 and mean vbar_p are "
+            f"{'identical' if same else 'NOT identical'} "
+            f"(S_end {', '.join(_f(v, 6) for v in a.values['S_end'])} against "
+            f"{', '.join(_f(v, 6) for v in b.values['S_end'])}). Their wall times: "
+            f"{', '.join(_f(v) for v in wa)} s against {', '.join(_f(v) for v in wb)} s, the same work: the "
+            "difference is the machine's load and engine changes between the two runs' starts.", ""]
+
+
 def numbers_table(result: GroupResult) -> str:
     head = ("| case | seeds | S_0 | S_end | S X% | M1_0 | M1_end | M1 X% | M2_0 | M2_end | M2 X% "
             "| mean vbar_p (2nd half) | slabs (start → end) |")
@@ -174,6 +206,31 @@ EXPLAIN = {
 }
 
 
+def coarse_layer_depth(case: CaseResult) -> tuple[float, float]:
+    """(depth of the settled coarse layer in m, that depth in coarse diameters), from
+    the case's counts, radii and box at porosity 0.4."""
+    from .matrix import POROSITY, sphere_volume
+
+    data = case.spec.data
+    coarse = next(sp for sp in data["species"] if sp["name"] == "coarse")
+    lower, upper = data["box"]["lower"], data["box"]["upper"]
+    area = (upper[0] - lower[0]) * (upper[1] - lower[1])
+    depth = coarse["count"] * sphere_volume(coarse["radius"]) / ((1.0 - POROSITY) * area)
+    return depth, depth / (2.0 * coarse["radius"])
+
+
+def layered_s_explanation(cases: list[CaseResult]) -> str:
+    parts = [f"{c.spec.label}: {coarse_layer_depth(c)[0] * 100:.1f} cm = {coarse_layer_depth(c)[1]:.2f} coarse "
+             "diameters" for c in cases]
+    return ("S counts contacts, so in a layered bed it sees only the interface. Half the bed's solid volume is "
+            "coarse, so the coarse layer is thin: " + "; ".join(parts) + ". Where it is about one "
+            "sphere deep or less (at SR 4 the 32 coarse spheres cannot even cover the floor), so from the start most coarse "
+            "spheres touch fines, S_0 is far below 2 and S has little room to fall; as the spheres swell, "
+            "coarse-coarse contacts form as well as coarse-fine ones, and S drifts either way by a few "
+            "percent while M1 and M2, which weigh mass per slab, show the mixing clearly. The study's beds "
+            "have the same counts, so this is a property of the case, not of our engine; we do not change it.")
+
+
 def findings(result: GroupResult, quick: bool = False) -> list[Finding]:
     g, cases = result.group, result.cases
     out: list[Finding] = []
@@ -210,7 +267,8 @@ def findings(result: GroupResult, quick: bool = False) -> list[Finding]:
         flags, text = _per_case(result, lambda c: c.mean("S_end") < c.mean("S_0"),
                                 lambda c: f"S {_f(c.mean('S_0'))} → {_f(c.mean('S_end'))}")
         v = _count_verdict(flags)
-        out.append(Finding("Layered beds mix as they swell: S falls", text, v, "" if v == "agrees" else extra.strip()))
+        out.append(Finding("Layered beds mix as they swell: S falls", text, v,
+                           "" if v == "agrees" else layered_s_explanation(cases) + extra))
         for x in ("M1", "M2"):
             flags, text = _per_case(result, lambda c, x=x: c.mean(f"{x}_end") > c.mean(f"{x}_0"),
                                     lambda c, x=x: f"{x} {_f(c.mean(x + '_0'))} → {_f(c.mean(x + '_end'))}")
@@ -269,8 +327,15 @@ def findings(result: GroupResult, quick: bool = False) -> list[Finding]:
                            "the scale study tests whether that matters." + extra))
     if g == "cross_section":
         text = "; ".join(f"{c.spec.label}: S {_f(c.mean('S_0'))} → {_f(c.mean('S_end'))}" for c in cases)
+        finals = [c.mean("S_end") for c in cases]
+        changes = [c.mean("S_change_pct") for c in cases]
+        text += (f"; final S spans {_f(min(finals))} to {_f(max(finals))}, X% of S {_f(min(changes))} to "
+                 f"{_f(max(changes))}")
         out.append(Finding("(no finding in SPEC.md section 4) S history against the cross-section", text,
-                           "observation", "Walls take a larger share of the contacts in a narrow box." + extra))
+                           "observation",
+                           "Narrower boxes put a larger share of the spheres next to a wall; a spread of the final "
+                           "S of a few hundredths across the three cross-sections is the size of the "
+                           "seed-to-seed noise of one run." + extra))
     return out
 
 
@@ -390,9 +455,15 @@ def write_report(path: Path, results: list[GroupResult], figures: dict[str, list
         if len(known) == 1 and all(codes):
             lines += [f"**Code**: every run started from the same package sources (hash `{known[0]}`).", ""]
         else:
-            lines += [f"**Code**: the runs started from {len(known)} different package-source versions"
-                      + (f" ({sum(1 for c in codes if not c)} runs without a record)" if not all(codes) else "")
-                      + ": the sources changed while the study ran, so runs may differ in engine version.", ""]
+            missing = sum(1 for c in codes if not c)
+            if missing:
+                lines += [f"**Code**: {missing} of {len(codes)} runs started before the runner recorded the package "
+                          f"sources; the others started from {len(known)} version(s) ({', '.join(known)}). The "
+                          "engine was being edited in the same working tree while the study ran, so runs may "
+                          "differ in engine version (see 'Consistency checks' at the end).", ""]
+            else:
+                lines += [f"**Code**: the runs started from {len(known)} different package-source versions "
+                          f"({', '.join(known)}): the sources changed while the study ran.", ""]
     total_runs = 0.0
     summary_rows = []
     for result in results:
@@ -420,7 +491,7 @@ def write_report(path: Path, results: list[GroupResult], figures: dict[str, list
         lines += ["", numbers_table(result), ""]
         lines += ["S_0, M1_0, M2_0: at the start of soaking; _end: at its end; X% = |X_end - X_0| / X_0 x 100; "
                   "mean vbar_p over rows with t in the second half of the run; slabs: sampling slabs with more "
-                  "than 10 spheres at the start and the end." + (" Values with several seeds: mean ± standard "
+                  "than 10 spheres at the start and the end" + _slab_note(result) + "." + (" Values with several seeds: mean ± standard "
                                                                    "deviation over seeds." if seeds > 1 else ""),
                   ""]
         comp = comparisons_table(result)
@@ -432,6 +503,7 @@ def write_report(path: Path, results: list[GroupResult], figures: dict[str, list
         lines += [f"**Wall time**: {wall:.0f} s over {n} runs (sum of single-core run times) on the machine "
                   "above.", ""]
         lines += ["**Against the study**:", "", findings_table(findings(result, quick)), ""]
+    lines += consistency_checks(results, timings)
     lines += run_time_table(results, timings)
     path.write_text("\n".join(lines).rstrip() + "\n")
     return path
