@@ -76,8 +76,9 @@ class StabilityGuard:
         ratio = dt / rayleigh_time
         if ratio > self.case.time.rayleigh_fraction * 1.0001:
             return (f"likely cause: time step {dt:.3g} s is {ratio:.2f}x the Rayleigh time {rayleigh_time:.3g} s "
-                    f"of the smallest sphere; use time.step = \"auto\" ({self.case.time.rayleigh_fraction:g} x Rayleigh time) "
-                    "or a smaller step")
+                    f"of the smallest sphere (measured: impacts gain energy above 0.5-0.7x the Rayleigh time, "
+                    f"docs/stability.md); use time.step = \"auto\" ({self.case.time.rayleigh_fraction:g} x Rayleigh "
+                    "time) or a smaller step")
         return (f"time step {dt:.3g} s is {ratio:.2f}x the Rayleigh time {rayleigh_time:.3g} s; "
                 "likely cause: spheres created overlapping (explicit particles) or a load the contact stiffness "
                 "cannot carry; check the initial positions and materials, or lower time.rayleigh_fraction")
