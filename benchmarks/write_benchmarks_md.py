@@ -29,7 +29,7 @@ mixed bed (2247 spheres); `sr2:N` the same mixture scaled to N spheres (cross-se
 scaled, bed height kept), generated and settled as a run does. A step is split by timing
 each phase alone from the bed's own state: detection = neighbour-list rebuilds (one
 rebuild's time x rebuilds done), forces = pair and wall contacts, integration = kicks,
-drift and growth, other = the rest (launches, Python).
+drift and growth; each as a share of the three timed alone, and their sum over the measured step (near 1: the split is sound; well above 1: phases run alone cost more than inside the fused step, and the split is only indicative).
 """
 
 

@@ -6,7 +6,9 @@ phase, to split a step into
 - contact detection: neighbour-list rebuilds (time of one rebuild x rebuilds done),
 - forces: pair contacts and wall contacts,
 - integration: the two half kicks, drift and growth,
-and reports the remainder (launch overhead, Python) as "other".
+and reports each phase's share of their sum, with that sum over the measured step
+time (phases timed alone can take longer or shorter than inside the fused step, since
+caches and branch history differ; above 1 the split is only indicative).
 
 Beds: ``sr2`` is the study's SR 2 mixed bed (random generation and settling, as a
 run does); ``sr2:N`` the same mixture (fines : coarse = 1997 : 250) scaled to about N
@@ -178,7 +180,7 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
     detection = per_step["detection"] * rebuilds
     forces = per_step["forces"] * steps
     integration = per_step["integration"] * steps
-    other = max(0.0, total - detection - forces - integration)
+    phases = detection + forces + integration
     return {
         "bed": bed, "overrides": overrides, "spheres": n, "mode": engine.mode, "grid": engine.grid_layout, "arch": arch,
         "threads": threads, "steps": steps, "dt": sim.dt, "wall_s": total,
@@ -186,8 +188,10 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
         "ns_per_particle_step": total / (n * steps) * 1e9,
         "rebuilds": rebuilds, "listed_pairs": pairs, "contacts": contacts,
         "rebuild_ms": per_step["detection"] * 1e3,
-        "share_detection": detection / total, "share_forces": forces / total,
-        "share_integration": integration / total, "share_other": other / total,
+        # Shares of the phases timed alone (they need not add up to the measured step:
+        # phase_time_over_step says how far the sum is from it).
+        "share_detection": detection / phases, "share_forces": forces / phases,
+        "share_integration": integration / phases, "phase_time_over_step": phases / total,
         "prepare_s": prepare_wall, "setup_s": prepare_start - built,
     }
 
@@ -196,11 +200,11 @@ def format_row(r: dict) -> str:
     return (f"| {r['bed']} | {r['spheres']} | {r['mode']} | {r['threads'] or 'all'} | {r['steps']} | "
             f"{r['us_per_step']:.0f} | {r['particle_steps_per_s']:.3g} | {r['ns_per_particle_step']:.0f} | "
             f"{r['rebuilds']} | {100 * r['share_detection']:.0f}% | {100 * r['share_forces']:.0f}% | "
-            f"{100 * r['share_integration']:.0f}% | {100 * r['share_other']:.0f}% |")
+            f"{100 * r['share_integration']:.0f}% | {r['phase_time_over_step']:.2f} |")
 
 
 TABLE_HEADER = ("| bed | spheres | mode | threads | steps | us/step | particle-steps/s | ns/particle-step | "
-                "rebuilds | detection | forces | integration | other |\n"
+                "rebuilds | detection | forces | integration | phases alone / step |\n"
                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 

@@ -18,6 +18,7 @@ import taichi as ti
 
 from . import integrator
 from .config import Case
+from .contact import geometry, history
 from .contact.model import ContactModel
 from .errors import CapacityError
 from .fields import FieldAllocator
@@ -109,10 +110,8 @@ class Engine:
                 overlap = reach - distance
                 n = offset * (1.0 / distance)
                 sj = self.state.species[j]
-                radius_eff = ri * rj / (ri + rj)
-                mi = self.state.mass[i]
-                mj = self.state.mass[j]
-                mass_eff = mi * mj / (mi + mj)
+                radius_eff = geometry.effective(ri, rj)
+                mass_eff = geometry.effective(self.state.mass[i], self.state.mass[j])
                 force, f_t, arm_i, arm_j, spring = self.contact.force(
                     overlap, n, self.state.v[i] - self.state.v[j], self.state.omega[i], self.state.omega[j],
                     ri, rj, radius_eff, mass_eff,
@@ -127,7 +126,7 @@ class Engine:
                 self.state.force[j] -= force
                 self.state.torque[j] += arm_j * torque_dir
             else:
-                self.grid.springs[i, k] = ti.Vector([0.0, 0.0, 0.0])
+                self.grid.springs[i, k] = history.separated_spring()
 
     # ------------------------------------------------------------ fused kernels
     @ti.kernel

@@ -9,6 +9,7 @@ the normal points from the wall into the box.
 import taichi as ti
 
 from .config import WALL_NAMES
+from .contact import history
 
 
 def wall_planes(box) -> list[tuple[int, int, int, float]]:
@@ -57,4 +58,4 @@ class Walls:
                 self.state.force[i] += force
                 self.state.torque[i] += -arm_i * n.cross(f_t)
             else:
-                self.springs[i, slot] = ti.Vector([0.0, 0.0, 0.0])
+                self.springs[i, slot] = history.separated_spring()
