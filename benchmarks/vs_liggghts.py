@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import re
 import shutil
 import statistics
@@ -42,23 +41,13 @@ ROOT = Path(__file__).resolve().parents[1]
 BED_IN = ROOT / "benchmarks" / "liggghts" / "sr2_bed.in"
 FROM_DATA_IN = ROOT / "benchmarks" / "liggghts" / "sr2_from_data.in"
 CASE = ROOT / "cases" / "mixed_sr2.toml"
+from taichi_dem.commands.bench import machine  # noqa: E402  (one description of the machine)
+
 SPHERES = 2247
 
 
 def load() -> float:
     return os.getloadavg()[0]
-
-
-def machine() -> str:
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
 # ----------------------------------------------------------------------------- ours
