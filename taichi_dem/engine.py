@@ -28,13 +28,17 @@ from .swelling import SwellingLaw
 from .walls import Walls
 
 
-def choose_mode(case: Case, count: int, arch: str = "cpu") -> str:
-    """fused or parallel.  auto: parallel on a GPU (one thread there is hopeless),
-    on the CPU by sphere count (execution.parallel_above)."""
+def choose_mode(case: Case, count: int, arch: str = "cpu", threads: int | None = None) -> str:
+    """fused or parallel.  auto: parallel on a GPU (one thread there is hopeless); on
+    one CPU thread always fused (BENCHMARKS.md, 100k spheres: 723 ns per particle-step
+    fused against 1214 parallel); on more threads by sphere count
+    (execution.parallel_above; at 100k on 2 threads parallel took 652 ns)."""
     mode = case.execution.mode
     if mode == "auto":
         if arch != "cpu":
             return "parallel"
+        if threads == 1:
+            return "fused"
         return "parallel" if count > case.execution.parallel_above else "fused"
     return mode
 
@@ -50,9 +54,10 @@ def capacity_for(case: Case) -> int:
 class Engine:
     """Owns the device state and the step kernels for one case."""
 
-    def __init__(self, case: Case, count: int, capacity: int | None = None, arch: str = "cpu"):
+    def __init__(self, case: Case, count: int, capacity: int | None = None, arch: str = "cpu",
+                 threads: int | None = None):
         self.case = case
-        self.mode = choose_mode(case, count, arch)
+        self.mode = choose_mode(case, count, arch, threads)
         self.capacity = capacity or capacity_for(case)
         self.fields = FieldAllocator()
         self.state = ParticleState(count, self.fields)

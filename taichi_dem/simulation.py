@@ -36,7 +36,7 @@ class Simulation:
         from .engine import Engine  # Taichi modules load after ti.init
 
         self.case: Case = case if isinstance(case, Case) else load_case(case)
-        self.engine = Engine(self.case, self.case.particle_count(), arch=self.arch)
+        self.engine = Engine(self.case, self.case.particle_count(), arch=self.arch, threads=threads)
         self.dt = self.case.time_step()
         self.time = 0.0  # soaking time (s)
         self.step_count = 0  # soaking steps taken
