@@ -79,3 +79,15 @@ def test_unknown_override_key(tmp_path, capsys):
 def test_missing_case_file(capsys):
     assert main(["run", "no/such/case.toml"]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_a_second_run_into_the_same_folder_leaves_no_stale_frames(tmp_path):
+    path = tmp_path / "tiny.toml"
+    path.write_text(tomli_w.dumps(generated_case(counts=(20, 3))))
+    out = tmp_path / "run"
+    common = ["--out", str(out), "--set", "time.output_interval=0.05", "--no-progress"]
+    assert main(["run", str(path), "--set", "time.soak=0.2", *common]) == 0
+    assert len(list((out / "frames").glob("*.vtp"))) == 5
+    assert main(["run", str(path), "--set", "time.soak=0.05", *common]) == 0
+    assert len(list((out / "frames").glob("*.vtp"))) == 2
+    assert len(read_pvd(out / "particles.pvd")) == 2

@@ -104,6 +104,10 @@ class PvdSeries:
         self.frame_dir = self.pvd_path.parent / frame_dir
         self.frame_dir.mkdir(parents=True, exist_ok=True)
         self.stem = stem
+        # A new series in an old folder: frames of an earlier series would otherwise
+        # linger beside the new ones (the .pvd would not list them, ParaView users might).
+        for stale in self.frame_dir.glob(f"{stem}_*.vtp"):
+            stale.unlink()
         self.entries: list[tuple[float, str]] = []
 
     def append(self, time: float, snapshot: dict) -> Path:
