@@ -318,8 +318,11 @@ def estimate_capacity(radii_by_species_over_time, skin_fraction: float) -> int:
     (a list of per-species radius tuples, e.g. at the start and end of soaking).
 
     Spheres of species b with centres within r_a + r_b + skin of a sphere of radius
-    r_a fill at most a dense fraction of that ball's shell; sized for the worst
-    (smallest) neighbour species, with a margin for the heavy overlaps of soft beds.
+    r_a number about (solid fraction) x shell volume / r_b^3; sized for the worst
+    (smallest) neighbour species at solid fraction 1 (soft spheres overlapping by a
+    quarter of their radius pack beyond 0.74), then doubled plus 8.  A margin of 1.5x
+    at fraction 0.74 overflowed once in the study (kinetics k = 0.006, seed 3: 45
+    needed, 44 held), in a bed compressed by fast swelling.
     """
     worst = 1
     for radii in radii_by_species_over_time:
@@ -328,5 +331,5 @@ def estimate_capacity(radii_by_species_over_time, skin_fraction: float) -> int:
             for rb in radii:
                 reach = ra + rb + skin
                 shell = reach ** 3 - ra ** 3
-                worst = max(worst, math.ceil(0.74 * shell / rb ** 3))
-    return int(1.5 * worst) + 8
+                worst = max(worst, math.ceil(shell / rb ** 3))
+    return 2 * worst + 8
