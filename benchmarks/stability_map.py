@@ -64,19 +64,62 @@ def table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def pareto_chart(rows: list[dict], path: Path) -> None:
+    """Cost (steps per simulated second, 1/dt: wall time is proportional to it at a
+    given bed) against the rebound error, one point per time step, the Pareto front
+    (no cheaper setting is as accurate) joined, the default (0.2 T_R) ringed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from taichi_dem.config import Material, rayleigh_time
+
+    tr = rayleigh_time(R, Material(**SAP))
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for speed, colour in zip(sorted({r["speed"] for r in rows}), ("#0072B2", "#E69F00", "#009E73")):
+        sel = sorted((r for r in rows if r["speed"] == speed and not r["energy_gain"]),
+                     key=lambda r: r["dt_over_rayleigh"], reverse=True)  # cheapest first
+        cost = [1.0 / (r["dt_over_rayleigh"] * tr) for r in sel]
+        error = [max(abs(r["rebound_error"]), 1e-5) for r in sel]
+        ax.loglog(cost, error, "o", color=colour, alpha=0.5, label=f"{speed:g} m/s, each dt (stable ones)")
+        front, best = [], float("inf")
+        for c, e in zip(cost, error):
+            if e < best:
+                front.append((c, e))
+                best = e
+        ax.loglog(*zip(*front), "-", color=colour, label=f"{speed:g} m/s, Pareto front")
+        default = [(c, e) for c, e, r in zip(cost, error, sel) if abs(r["dt_over_rayleigh"] - 0.2) < 1e-9]
+        if default:
+            ax.loglog(*default[0], "s", mfc="none", mec="black", ms=12)
+    ax.plot([], [], "s", mfc="none", mec="black", ms=10, label="default dt = 0.2 T_R")
+    ax.set_xlabel("cost: steps per simulated second (1/dt)")
+    ax.set_ylabel("|rebound speed / (e v) - 1| (-)")
+    ax.set_title("Speed against accuracy: wall impact of a 2 mm SAP sphere")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
+
+
 def main() -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--speeds", type=float, nargs="+", default=[0.1, 1.0])
     p.add_argument("--png", type=Path, default=ROOT / "benchmarks" / "results" / "stability_map.png")
     p.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "stability_map.json")
+    p.add_argument("--from-json", action="store_true", help="redraw from the saved JSON instead of measuring")
     args = p.parse_args()
     from taichi_dem.runtime import ensure_taichi
 
     ensure_taichi("cpu")
-    rows = [impact(fraction, speed) for speed in args.speeds for fraction in FRACTIONS]
+    if args.from_json:
+        rows = json.loads(args.json.read_text())
+    else:
+        rows = [impact(fraction, speed) for speed in args.speeds for fraction in FRACTIONS]
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(rows, indent=2))
     print(table(rows))
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(rows, indent=2))
+    pareto_chart(rows, args.png.with_name("speed_accuracy_impact.png"))
     import matplotlib
 
     matplotlib.use("Agg")

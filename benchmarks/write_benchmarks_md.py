@@ -61,9 +61,10 @@ def main() -> int:
         RESULTS.write_text(json.dumps(data, indent=2))
     parts = [INTRO, engine_section(data)]
     notes = ROOT / "docs" / "engine-benchmark-notes.md"
-    for extra in (notes, ROOT / "docs" / "liggghts-comparison.md", ROOT / "docs" / "render-benchmarks.md"):
-        if extra.is_file():
-            parts.append(extra.read_text())
+    for extra in (notes, ROOT / "docs" / "stability.md", ROOT / "docs" / "liggghts-comparison.md",
+                  ROOT / "docs" / "render-benchmarks.md"):
+        if extra.is_file():  # docs/ pages link relative to docs/; BENCHMARKS.md sits at the top
+            parts.append(extra.read_text().replace("](../", "]("))
     (ROOT / "BENCHMARKS.md").write_text("\n".join(parts))
     print(f"wrote {ROOT / 'BENCHMARKS.md'}")
     return 0
