@@ -267,7 +267,6 @@ def _coerce(value, tp, path: str):
     origin = typing.get_origin(tp)
     args = typing.get_args(tp)
     if origin is typing.Union or origin is types.UnionType:
-        errors = []
         for a in args:
             if a is type(None):
                 if value is None:
@@ -275,8 +274,8 @@ def _coerce(value, tp, path: str):
                 continue
             try:
                 return _coerce(value, a, path)
-            except CaseError as exc:
-                errors.append(str(exc))
+            except CaseError:
+                continue
         raise CaseError(f"{path}: expected {_type_name(tp)}, got {value!r}")
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import StabilityError
+from .analysis.percolation import bed_height
 from .packing import kinetic_energy
 
 MAX_OVERLAP_RATIO = 1.5
@@ -49,14 +50,13 @@ def measure(snapshot: dict, contacts: np.ndarray, box) -> dict:
     wall_ratio = walls[walls > 0]
     all_ratios = np.concatenate([ratio, wall_ratio])
     speed = np.linalg.norm(snapshot["v"], axis=1)
-    top = x[:, 2] + r
     return {
         "kinetic_energy": kinetic_energy(snapshot),
         "contact_count": int(len(contacts)),
         "wall_contact_count": int(len(wall_ratio)),
         "max_overlap_ratio": float(all_ratios.max()) if len(all_ratios) else 0.0,
         "mean_overlap_ratio": float(all_ratios.mean()) if len(all_ratios) else 0.0,
-        "bed_height": float(np.percentile(top, 99) - box.lower[2]) if len(top) else 0.0,
+        "bed_height": bed_height(x, r, floor=box.lower[2]) if len(r) else 0.0,
         "max_speed": float(speed.max()) if len(speed) else 0.0,
     }
 

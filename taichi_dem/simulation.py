@@ -264,19 +264,19 @@ class Simulation:
 
     def _draw(self, out: Path) -> None:
         """Default renders and plots; a failure here is logged, never fatal."""
-        case = self.case
-        jobs = []
-        if case.output.renders and case.output.vtk:
-            jobs.append(("taichi_dem.render.snapshots", "render_defaults"))
-        if case.output.plots:
-            jobs.append(("taichi_dem.render.plots", "plot_run"))
-        import importlib
+        from .render.plots import plot_run
+        from .render.snapshots import render_defaults
 
-        for module, name in jobs:
+        jobs = []
+        if self.case.output.renders and self.case.output.vtk:
+            jobs.append(render_defaults)
+        if self.case.output.plots:
+            jobs.append(plot_run)
+        for draw in jobs:
             try:
-                getattr(importlib.import_module(module), name)(out)
+                draw(out)
             except Exception as exc:  # drawing must not lose a finished run
-                print(f"taichi-dem: warning: {module}.{name} failed: {exc}", file=sys.stderr)
+                print(f"taichi-dem: warning: {draw.__name__} failed: {exc}", file=sys.stderr)
 
 
 class _Progress:

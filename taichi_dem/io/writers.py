@@ -62,8 +62,4 @@ def index_writer_or_none(path: Path, meta: dict):
     if len(meta["species"]) < 2:
         logging.getLogger("taichi_dem").info("one species: no mixing indices to write")
         return None
-    try:
-        return IndexWriter(path, meta)
-    except ImportError as exc:
-        logging.getLogger("taichi_dem").warning("mixing indices not written: %s", exc)
-        return None
+    return IndexWriter(path, meta)
