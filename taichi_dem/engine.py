@@ -245,12 +245,13 @@ class Engine:
         self.grid.neighbour_count.fill(0)
         self.grid.skin_used[None] = 1e300
 
-    def contacts(self) -> np.ndarray:
-        """(M, 2) pairs of spheres that overlap now."""
+    def contacts(self, snapshot: dict | None = None) -> np.ndarray:
+        """(M, 2) pairs of spheres that overlap now (positions and radii from
+        ``snapshot`` when given, else copied from the device)."""
         pairs, _ = self.grid.pairs()
         if len(pairs) == 0:
             return pairs
-        x = self.state.x.to_numpy()
-        r = self.state.radius.to_numpy()
+        x = snapshot["x"] if snapshot is not None else self.state.x.to_numpy()
+        r = snapshot["radius"] if snapshot is not None else self.state.radius.to_numpy()
         d = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
         return pairs[d < r[pairs[:, 0]] + r[pairs[:, 1]]]

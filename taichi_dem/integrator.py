@@ -6,6 +6,20 @@ half kick.  Spheres are free to rotate; I = 2/5 m r^2.
 import taichi as ti
 
 
+INERTIA_FACTOR = 0.4  # solid sphere: I = 2/5 m r^2
+
+
+def sphere_inertia_host(mass, radius):
+    """I = 2/5 m r^2 (kg m^2) of numbers or numpy arrays."""
+    return INERTIA_FACTOR * mass * radius * radius
+
+
+@ti.func
+def sphere_inertia(mass, radius):
+    """I = 2/5 m r^2 (kg m^2), inside kernels."""
+    return INERTIA_FACTOR * mass * radius * radius
+
+
 @ti.func
 def half_kick(state: ti.template(), i, dt):
     """v += dt/2 F/m and omega += dt/2 T/I for sphere i."""

@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from .errors import UserError
+from .integrator import sphere_inertia_host
 
 MAX_ATTEMPTS_PER_SPHERE = 2000
 
@@ -114,5 +115,5 @@ def kinetic_energy(snapshot: dict) -> float:
     m = snapshot["mass"]
     r = snapshot["radius"]
     trans = 0.5 * np.sum(m * np.einsum("ij,ij->i", snapshot["v"], snapshot["v"]))
-    rot = 0.5 * np.sum(0.4 * m * r ** 2 * np.einsum("ij,ij->i", snapshot["omega"], snapshot["omega"]))
+    rot = 0.5 * np.sum(sphere_inertia_host(m, r) * np.einsum("ij,ij->i", snapshot["omega"], snapshot["omega"]))
     return float(trans + rot)

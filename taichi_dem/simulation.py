@@ -132,7 +132,7 @@ class Simulation:
             self.preparation_time += chunk * self.dt
             snap = self.engine.state.snapshot()
             ke = translational_kinetic_energy(snap)
-            guard.check(snap, measure(snap, self.engine.contacts(), self.case.box), -1.0, 0, self.dt,
+            guard.check(snap, measure(snap, self.engine.contacts(snap), self.case.box), -1.0, 0, self.dt,
                         self.case.rayleigh_time(0.0))
             if elapsed >= prep.min_time and ke < prep.rest_kinetic_energy_ratio * scale:
                 break
@@ -231,7 +231,7 @@ class Simulation:
                     self.dt = dt
                     self.step(steps_between(self.time, target, dt))
                 snap = self.engine.state.snapshot()
-                contacts = self.engine.contacts()
+                contacts = self.engine.contacts(snap)
                 measures = measure(snap, contacts, case.box)
                 self._guard.check(snap, measures, self.time, self.step_count, self.dt,
                                   case.rayleigh_time(self.time))

@@ -3,6 +3,8 @@
 import numpy as np
 import taichi as ti
 
+from .integrator import sphere_inertia, sphere_inertia_host
+
 
 @ti.data_oriented
 class ParticleState:
@@ -42,7 +44,7 @@ class ParticleState:
         self.dry_radius.from_numpy(np.asarray(dry_radius, dtype=np.float64))
         self.dry_mass.from_numpy(np.asarray(dry_mass, dtype=np.float64))
         self.mass.from_numpy(np.asarray(mass, dtype=np.float64))
-        self.inertia.from_numpy(0.4 * np.asarray(mass) * np.asarray(radius) ** 2)
+        self.inertia.from_numpy(sphere_inertia_host(np.asarray(mass, float), np.asarray(radius, float)))
         self.species.from_numpy(np.asarray(species, dtype=np.int32))
         self.force.fill(0.0)
         self.torque.fill(0.0)
@@ -60,7 +62,7 @@ class ParticleState:
             self.dry_radius[i] = radius[k]
             self.dry_mass[i] = mass[k]
             self.mass[i] = mass[k]
-            self.inertia[i] = 0.4 * mass[k] * radius[k] * radius[k]
+            self.inertia[i] = sphere_inertia(mass[k], radius[k])
             self.species[i] = species[k]
 
     def append(self, x, radius, mass, species) -> None:

@@ -14,6 +14,7 @@ import numpy as np
 import taichi as ti
 
 from .config import MASS_RULES, WATER_DENSITY, Case
+from .integrator import sphere_inertia
 
 LAW_NONE, LAW_EXPONENTIAL = 0, 1
 
@@ -71,4 +72,4 @@ class SwellingLaw:
                 m = m0 + WATER_DENSITY * 4.0 / 3.0 * 3.141592653589793 * r0 * r0 * r0 * (growth - 1.0)
             state.radius[i] = r
             state.mass[i] = m
-            state.inertia[i] = 0.4 * m * r * r
+            state.inertia[i] = sphere_inertia(m, r)
