@@ -209,8 +209,9 @@ class NeighbourGrid:
                     if seen[k] == b:
                         repeat = 1
             if repeat == 0:
-                seen[visited] = b
-                visited += 1
+                if ti.static(self.layout == "hashed"):  # dense cells never repeat
+                    seen[visited] = b
+                    visited += 1
                 start = self.bucket_start[b]
                 for s in range(self.bucket_size[b]):
                     j = self.sorted_spheres[start + s]
