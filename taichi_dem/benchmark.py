@@ -63,10 +63,11 @@ def _phase_timers(engine):
     def serial_integration(n: ti.i32, dt: ti.f64):
         ti.loop_config(serialize=True)
         for _ in range(n):
+            engine.swelling.update(1.0)
             for i in range(state.active[None]):
                 integrator.half_kick(state, i, dt)
                 integrator.drift(state, i, dt)
-                engine.swelling.grow(state, i, 1.0)
+                engine.swelling.grow(state, i)
                 integrator.half_kick(state, i, dt)
 
     @ti.kernel
@@ -86,10 +87,11 @@ def _phase_timers(engine):
 
     @ti.kernel
     def parallel_integration(dt: ti.f64):
+        engine.swelling.update(1.0)
         for i in range(state.active[None]):
             integrator.half_kick(state, i, dt)
             integrator.drift(state, i, dt)
-            engine.swelling.grow(state, i, 1.0)
+            engine.swelling.grow(state, i)
             integrator.half_kick(state, i, dt)
 
     def repeat(fn):

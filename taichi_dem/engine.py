@@ -81,15 +81,23 @@ class Engine:
 
     # ------------------------------------------------------------ per-sphere phases
     @ti.func
-    def begin_step(self, i, dt, soak_time, swelling_on):
-        """Phase 1 for sphere i: half kick, drift, grow, skin use, gravity and walls."""
+    def begin_step(self, i, dt, swelling_on):
+        """Phase 1 for sphere i: half kick, drift, grow (to the growth set by
+        ``grow_species``), skin use, gravity and walls."""
         integrator.half_kick(self.state, i, dt)
         integrator.drift(self.state, i, dt)
         if ti.static(self.swelling.active):
             if swelling_on != 0:
-                self.swelling.grow(self.state, i, soak_time)
+                self.swelling.grow(self.state, i)
         self.grid.record_skin_use(i)
         self.reset_loads(i, dt)
+
+    @ti.func
+    def grow_species(self, soak_time, swelling_on):
+        """Each species' growth at this step's soaking time (once per step)."""
+        if ti.static(self.swelling.active):
+            if swelling_on != 0:
+                self.swelling.update(soak_time)
 
     @ti.func
     def reset_loads(self, i, dt):
@@ -143,8 +151,9 @@ class Engine:
             if self.grid.overflow_needed[None] == 0:
                 t = soak_start + (self.steps_done[None] + 1) * dt
                 n = self.state.active[None]
+                self.grow_species(t, swelling_on)
                 for i in range(n):
-                    self.begin_step(i, dt, t, swelling_on)
+                    self.begin_step(i, dt, swelling_on)
                 if self.grid.needs_rebuild():
                     self.grid.rebuild_serial()
                 if self.grid.overflow_needed[None] == 0:
@@ -170,8 +179,9 @@ class Engine:
     # ------------------------------------------------------------ parallel kernels
     @ti.kernel
     def begin_steps(self, soak_time: ti.f64, dt: ti.f64, swelling_on: ti.i32):
+        self.grow_species(soak_time, swelling_on)
         for i in range(self.state.active[None]):
-            self.begin_step(i, dt, soak_time, swelling_on)
+            self.begin_step(i, dt, swelling_on)
 
     @ti.kernel
     def reset_all_loads(self, dt: ti.f64):

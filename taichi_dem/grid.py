@@ -2,7 +2,8 @@
 
 Cells have edge at least  2 r_max + skin  (r_max, skin at build time), so every pair
 closer than r_i + r_j + skin lies in adjacent cells.  Spheres are counted per cell,
-the counts prefix-summed, and the spheres sorted by cell (no per-cell capacity).
+the counts prefix-summed, and the spheres sorted by cell (no per-cell capacity), in
+ascending index within a cell.
 Two layouts, chosen at set-up (``contact.grid``):
 - ``dense``: the box divided into cells, indices clamped to the box (a sphere
   outside it counts in the nearest boundary cell, which keeps the search exact).
@@ -212,18 +213,22 @@ class NeighbourGrid:
                 if ti.static(self.layout == "hashed"):  # dense cells never repeat
                     seen[visited] = b
                     visited += 1
-                start = self.bucket_start[b]
+                # A cell's spheres are in ascending index (place_spheres), so walk it
+                # from the top and stop at j <= i: no unpredictable j > i test per
+                # candidate (that branch cost most of a rebuild).
+                last = self.bucket_start[b] + self.bucket_size[b] - 1
                 for s in range(self.bucket_size[b]):
-                    j = self.sorted_spheres[start + s]
-                    if j > i:
-                        reach = ri + self.state.radius[j] + skin
-                        if (self.state.x[j] - xi).norm_sqr() < reach * reach:
-                            needed += 1
-                            if count < self.capacity:
-                                self.new_neighbours[i, count] = j
-                                self.new_springs[i, count] = history.carried_spring(
-                                    self.neighbours, self.springs, old_count, i, j)
-                                count += 1
+                    j = self.sorted_spheres[last - s]
+                    if j <= i:
+                        break
+                    reach = ri + self.state.radius[j] + skin
+                    if (self.state.x[j] - xi).norm_sqr() < reach * reach:
+                        needed += 1
+                        if count < self.capacity:
+                            self.new_neighbours[i, count] = j
+                            self.new_springs[i, count] = history.carried_spring(
+                                self.neighbours, self.springs, old_count, i, j)
+                            count += 1
         self.new_count[i] = count
         if needed > self.capacity:
             ti.atomic_max(self.overflow_needed[None], needed)
@@ -276,6 +281,9 @@ class NeighbourGrid:
 
     @ti.kernel
     def place_spheres(self):
+        # Serial on purpose: spheres enter their cell in ascending index, which
+        # list_neighbours relies on (a few ns per sphere, small beside the listing).
+        ti.loop_config(serialize=True)
         for i in range(self.state.active[None]):
             self.place_sphere(i)
 
