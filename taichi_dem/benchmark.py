@@ -15,7 +15,8 @@ run does); ``sr2:N`` the same mixture (fines : coarse = 1997 : 250) scaled to ab
 spheres, the box's cross-section scaled with N so the bed keeps the study's height,
 also generated and settled; ``lattice:N`` is N equal spheres (2 mm) on a simple cubic
 lattice (quick to build, but not at rest: it compresses under gravity, so it
-rebuilds often; use it for the cost of a step, not of a settled bed).
+rebuilds often; use it for the cost of a step, not of a settled bed); a case file
+(``cases/mixed_sr4.toml``) is prepared as its run would be (the study's size ratios).
 """
 
 import json
@@ -142,8 +143,11 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
                          + overrides)
     elif bed.startswith("lattice:"):
         case = load_case(lattice_case(int(bed.split(":")[1]), mode=mode), overrides=overrides)
+    elif bed.endswith(".toml"):
+        case = load_case(bed, overrides=[f"execution.mode={mode}", "output.renders=false", "output.plots=false"]
+                         + overrides)
     else:
-        raise ValueError(f"unknown bed '{bed}': use sr2, sr2:N or lattice:N")
+        raise ValueError(f"unknown bed '{bed}': use sr2, sr2:N, lattice:N or a case file (.toml)")
     built = time.perf_counter()
     sim = Simulation(case, arch=arch, threads=threads)
     prepare_start = time.perf_counter()

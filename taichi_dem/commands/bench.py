@@ -15,8 +15,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="benchmark the engine: particle-steps/s and the split of a step",
                               description="Time soaking steps of prepared beds and split a step into contact "
                                           "detection, forces and integration. Prints a table; --json saves it.")
-    p.add_argument("--bed", action="append", help="sr2, sr2:N (the SR 2 mixture scaled to N spheres) or lattice:N "
-                                                   "(repeatable; default sr2, sr2:10000, sr2:100000)")
+    p.add_argument("--bed", action="append", help="sr2, sr2:N (the SR 2 mixture scaled to N spheres), lattice:N "
+                                                   "or a case file, e.g. cases/mixed_sr4.toml (repeatable; "
+                                                   "default sr2, sr2:10000, sr2:100000)")
     p.add_argument("--steps", type=int, default=0, help="steps per bed (default: about 3e7 particle-steps)")
     p.add_argument("--mode", default="auto", choices=["auto", "fused", "parallel"])
     p.add_argument("--threads", type=int, action="append", help="CPU threads (repeatable, default 1 and 2)")
@@ -37,7 +38,7 @@ def argparse_suppress():
 def _steps_for(bed: str, steps: int) -> int:
     if steps:
         return steps
-    n = int(bed.split(":")[1]) if ":" in bed else 2247
+    n = int(bed.split(":")[1]) if ":" in bed else 2247  # case files: study beds of a few thousand
     return max(50, min(5000, int(3e7 / n)))
 
 
