@@ -14,6 +14,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "engine.json"
+CHART = RESULTS.with_name("engine_scaling.png")
 
 INTRO = """# Benchmarks
 
@@ -33,13 +34,90 @@ drift and growth; each as a share of the three timed alone, and their sum over t
 """
 
 
+# Bench groups: (beds, threads).  scaling: cost per particle-step against N on the
+# study's mixture; size_ratio: the study's mixed beds, SR 1.5-4; million: a 1M-sphere
+# lattice beside a 100k one (lattices build in seconds; settling 1M random spheres
+# would take an hour here).
+GROUPS = {
+    "scaling": (["sr2", "sr2:10000", "sr2:100000"], [1, 2]),
+    "size_ratio": ([f"cases/mixed_sr{r}.toml" for r in ("1.5", "2", "2.5", "3", "3.5", "4")], [1]),
+    "million": (["lattice:100000", "lattice:1000000"], [2]),
+}
+GROUP_TITLES = {
+    "scaling": "Against bed size (the SR 2 mixture scaled to N spheres)",
+    "size_ratio": "Against size ratio (the study's mixed beds, as their runs prepare them)",
+    "million": "A million spheres (simple cubic lattice of 2 mm spheres, compressing under gravity)",
+}
+
+
 def engine_section(data: dict) -> str:
     from taichi_dem.benchmark import TABLE_HEADER, format_row
 
-    rows = "\n".join(format_row(r) for r in data["results"])
+    groups = data.get("groups") or {"scaling": data["results"]}  # older files: one table
     load = data.get("load_average", "not recorded")
-    return (f"Machine: {data['machine']}. Load average (1 min) before the run: {load}.\n\n"
-            f"{TABLE_HEADER}\n{rows}\n")
+    out = [f"Machine: {data['machine']}. Load average (1 min) before the runs: {load}.\n"]
+    for name, results in groups.items():
+        rows = "\n".join(format_row(r) for r in results)
+        out.append(f"### {GROUP_TITLES.get(name, name)}\n\n{TABLE_HEADER}\n{rows}\n")
+    if CHART.is_file():
+        out.append("![cost per particle-step against N and size ratio](benchmarks/results/engine_scaling.png)\n")
+    return "\n".join(out)
+
+
+def scaling_chart(data: dict, path: Path) -> None:
+    """ns per particle-step against N (left) and size ratio (right)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups = data["groups"]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    series = {}
+    for r in groups.get("scaling", []) + groups.get("million", []):
+        kind = "lattice" if r["bed"].startswith("lattice") else "SR 2 mixture"
+        series.setdefault((kind, r["mode"], r["threads"]), []).append((r["spheres"], r["ns_per_particle_step"]))
+    for (kind, mode, threads), pts in sorted(series.items()):
+        pts.sort()
+        left.semilogx(*zip(*pts), "s--" if kind == "lattice" else "o-", label=f"{kind}, {mode}, {threads} thread(s)")
+    left.set_xlabel("spheres N")
+    left.set_ylabel("ns per particle-step")
+    left.set_ylim(bottom=0)
+    left.set_title("Cost against bed size (flat = linear scaling)", fontsize=9)
+    left.legend(fontsize=7)
+    left.grid(True, which="both", alpha=0.3)
+    sr = groups.get("size_ratio", [])
+    if sr:
+        ratio = [float(r["bed"].split("mixed_sr")[1].removesuffix(".toml")) for r in sr]
+        right.plot(ratio, [r["ns_per_particle_step"] for r in sr], "o-")
+        for x, r in zip(ratio, sr):
+            right.annotate(f"{r['spheres']} spheres", (x, r["ns_per_particle_step"]), fontsize=6,
+                           xytext=(3, 3), textcoords="offset points")
+        right.set_xlabel("size ratio (coarse / fine diameter)")
+        right.set_ylabel("ns per particle-step")
+        right.set_ylim(bottom=0)
+        right.set_title("Cost against size ratio (the study's mixed beds, 1 thread)", fontsize=9)
+        right.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
+
+
+def measure(steps: int) -> dict:
+    """Run every bench group (each configuration in its own process)."""
+    load = os.getloadavg()[0]
+    groups, machine = {}, ""
+    for name, (beds, threads) in GROUPS.items():
+        part = RESULTS.with_name(f"engine_{name}.json")
+        cmd = [sys.executable, "-m", "taichi_dem.cli", "bench", "--json", str(part)]
+        cmd += [f"--bed={b}" for b in beds] + [f"--threads={t}" for t in threads]
+        if steps:
+            cmd += ["--steps", str(steps)]
+        subprocess.run(cmd, check=True, cwd=ROOT)
+        result = json.loads(part.read_text())
+        part.unlink()
+        groups[name], machine = result["results"], result["machine"]
+    return {"machine": machine, "load_average": round(load, 2), "groups": groups}
 
 
 def main() -> int:
@@ -51,17 +129,14 @@ def main() -> int:
         data = json.loads(args.from_json.read_text())
     else:
         RESULTS.parent.mkdir(parents=True, exist_ok=True)
-        load = os.getloadavg()[0]
-        cmd = [sys.executable, "-m", "taichi_dem.cli", "bench", "--json", str(RESULTS)]
-        if args.steps:
-            cmd += ["--steps", str(args.steps)]
-        subprocess.run(cmd, check=True)
-        data = json.loads(RESULTS.read_text())
-        data["load_average"] = round(load, 2)
+        data = measure(args.steps)
         RESULTS.write_text(json.dumps(data, indent=2))
+    if "groups" in data:
+        scaling_chart(data, CHART)
     parts = [INTRO, engine_section(data)]
     notes = ROOT / "docs" / "engine-benchmark-notes.md"
-    for extra in (notes, ROOT / "docs" / "stability.md", ROOT / "docs" / "liggghts-comparison.md",
+    for extra in (notes, ROOT / "docs" / "stability.md", ROOT / "docs" / "bed-accuracy.md",
+                  ROOT / "docs" / "liggghts-comparison.md",
                   ROOT / "docs" / "render-benchmarks.md"):
         if extra.is_file():  # docs/ pages link relative to docs/; BENCHMARKS.md sits at the top
             parts.append(extra.read_text().replace("](../", "]("))

@@ -1,0 +1,321 @@
+"""Speed against accuracy on the study's SR 2 mixed bed (issue 6, item 5).
+
+Every setting soaks the same settled bed (seed 1, prepared once at the default step
+and loaded as an explicit bed, so the preparation is not part of what differs) for
+the study's 20 s; its S, M1 and M2 at t = 20 s and its mean vbar_p over the soak are
+compared with a reference run at 5 % of the Rayleigh time.  The noise floor is the
+spread between replicate beds (seeds 1-3, each its own preparation, default
+settings): a deviation below it is not a measurable error.  x is the soak's wall
+time, one process per run (single-threaded, fused engine), two at a time.
+
+    python benchmarks/bed_accuracy.py                    # run what is missing, then chart
+    python benchmarks/bed_accuracy.py --from-json        # chart the saved results
+    python benchmarks/bed_accuracy.py --soak 2 --quick   # a short trial
+
+Writes benchmarks/results/bed_accuracy.json, bed_accuracy.png and a table in
+docs/bed-accuracy.md (included in BENCHMARKS.md).
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+CASE = ROOT / "cases" / "mixed_sr2.toml"
+RESULTS = ROOT / "benchmarks" / "results"
+WORK = ROOT / "runs" / "bed_accuracy"  # run folders and the saved beds
+INDICES = ("S", "M1", "M2", "vbar_p")
+DEFAULT_LABEL = "dt 0.2 T_R (default)"
+REFERENCE_LABEL = "dt 0.05 T_R (reference)"
+# The default with dt 0.1 % longer: how far two runs of practically the same setting on
+# the same bed drift apart in 20 s (granular flow is chaotic), the same-bed floor.
+PERTURBED_LABEL = "dt 0.2002 T_R (perturbed default)"
+
+# (label, case overrides): one point each on the chart.
+SETTINGS = [
+    (REFERENCE_LABEL, ["time.rayleigh_fraction=0.05"]),
+    ("dt 0.1 T_R", ["time.rayleigh_fraction=0.1"]),
+    (DEFAULT_LABEL, []),
+    ("dt 0.3 T_R", ["time.rayleigh_fraction=0.3"]),
+    ("dt 0.4 T_R", ["time.rayleigh_fraction=0.4"]),
+    ("dt 0.5 T_R", ["time.rayleigh_fraction=0.5"]),
+    ("dt 0.7 T_R", ["time.rayleigh_fraction=0.7"]),
+    ("dt follows T_R (0.2)", ["time.follow_rayleigh=true"]),
+    ("increment spring (0.2)", ["contact.tangential=increment"]),
+    (PERTURBED_LABEL, ["time.rayleigh_fraction=0.2002"]),
+]
+FLOOR_SEEDS = (1, 2, 3, 4, 5)
+QUIET = ["output.vtk=false", "output.renders=false", "output.plots=false"]
+
+
+def slug(label: str) -> str:
+    return "".join(c if c.isalnum() or c == "." else "_" for c in label).strip("_")
+
+
+# ---------------------------------------------------------------- one process each
+def prepare_bed(seed: int, path: Path) -> None:
+    """Generate and settle the bed of ``seed`` at default settings; save it as CSV."""
+    from taichi_dem.config import load_case
+    from taichi_dem.simulation import Simulation
+
+    case = load_case(CASE, overrides=[f"seed={seed}"] + QUIET)
+    sim = Simulation(case, threads=1)
+    sim.prepare()
+    snap = sim.engine.state.snapshot()
+    names = [s.name for s in case.species]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["x", "y", "z", "species", "vx", "vy", "vz", "wx", "wy", "wz"])
+        for k in range(len(snap["id"])):
+            w.writerow([*map(float.__repr__, snap["x"][k]), names[snap["species"][k]], *map(float.__repr__, snap["v"][k]),
+                        *map(float.__repr__, snap["omega"][k])])
+    sim.close()
+
+
+def soak(bed: Path, overrides: list[str], out: Path) -> dict:
+    """Soak a saved bed with ``overrides``; the indices, wall time and steps."""
+    from taichi_dem.config import load_case
+    from taichi_dem.errors import UserError
+    from taichi_dem.simulation import Simulation
+
+    case = load_case(CASE, overrides=["preparation.method=explicit", f"preparation.file={bed.resolve()}"] + QUIET
+                     + overrides)
+    sim = Simulation(case, threads=1)
+    if sim.engine.mode == "fused":  # compile the step kernel outside the timed soak (0 steps)
+        sim.engine.advance_fused(0, 0.0, sim.dt, 1)
+    failure = ""
+    try:
+        sim.run(out, progress=False)
+    except UserError as exc:  # the stability guard (or an overflow) stopped the run
+        failure = str(exc)
+    meta = json.loads((out / "run.json").read_text())
+    rows = list(csv.DictReader(open(out / "indices.csv")))
+    result = {"failed": bool(failure), "message": failure[:300], "wall_s": meta.get("wall_time"),
+              "steps": sim.step_count, "spheres": case.particle_count(), "t_end": float(rows[-1]["t"])}
+    if not failure:
+        result.update({k: float(rows[-1][k]) for k in ("S", "M1", "M2")})
+        vbar = np.array([float(r["vbar_p"]) for r in rows[1:]])
+        result["vbar_p"] = float(np.nanmean(vbar))
+    sim.close()
+    return result
+
+
+# ---------------------------------------------------------------- the sweep
+def jobs_to_run() -> list[tuple[str, int, list[str]]]:
+    """(label, seed, overrides): every setting on bed 1, then the default on the other beds,
+    most expensive first so two at a time finish together."""
+    jobs = [(label, 1, overrides) for label, overrides in SETTINGS]
+    jobs += [(f"{DEFAULT_LABEL} seed {seed}", seed, []) for seed in FLOOR_SEEDS if seed != 1]
+    return jobs
+
+
+def run_pool(commands: list[list[str]], jobs: int) -> None:
+    """Run the commands, at most ``jobs`` at a time."""
+    running = []
+    for cmd in commands:
+        while len(running) >= jobs:
+            running = [p for p in running if p.poll() is None]
+            time.sleep(0.2)
+        running.append(subprocess.Popen(cmd, cwd=ROOT))
+    for p in running:
+        p.wait()
+
+
+def run_all(args, saved: dict) -> dict:
+    beds = {seed: WORK / f"bed_seed{seed}.csv" for seed in FLOOR_SEEDS}
+    extra = [f"time.soak={args.soak}"] if args.soak else []
+    run_pool([[sys.executable, __file__, "--prepare", str(seed), str(path)]
+              for seed, path in beds.items() if not path.is_file()], args.jobs)
+    pending, commands = [], []
+    for label, seed, overrides in jobs_to_run():
+        if label in saved.get("runs", {}) and not args.rerun:
+            continue
+        out = WORK / slug(label)
+        pending.append((label, out))
+        commands.append([sys.executable, __file__, "--soak-one", str(beds[seed]), str(out),
+                         json.dumps(overrides + extra)])
+    run_pool(commands, args.jobs)
+    runs = dict(saved.get("runs", {}))
+    for label, out in pending:
+        result_file = out / "bed_accuracy.json"
+        if result_file.is_file():
+            runs[label] = json.loads(result_file.read_text())
+        else:
+            print(f"bed_accuracy: {label} left no result (see {out}/run.log)", file=sys.stderr)
+    from taichi_dem.commands.bench import machine
+
+    return {"machine": machine(), "load_average": round(os.getloadavg()[0], 2), "soak": args.soak or 20.0,
+            "runs": runs}
+
+
+# ---------------------------------------------------------------- analysis
+def deviations(data: dict) -> tuple[dict, dict, dict]:
+    """Per run, |index - reference| for each index; the replicate-bed floor per index
+    (sample standard deviation over the beds of FLOOR_SEEDS at default settings); and
+    the same-bed floor (|perturbed default - default|)."""
+    runs = data["runs"]
+    ref = runs[REFERENCE_LABEL]
+    dev = {}
+    for label, r in runs.items():
+        if r["failed"] or ref["failed"]:
+            dev[label] = None
+        else:
+            dev[label] = {k: abs(r[k] - ref[k]) for k in INDICES}
+    replicas = [runs[DEFAULT_LABEL]] + [runs[f"{DEFAULT_LABEL} seed {s}"] for s in FLOOR_SEEDS
+                                        if f"{DEFAULT_LABEL} seed {s}" in runs]
+    values = {k: [r[k] for r in replicas if not r["failed"]] for k in INDICES}
+    floor = {k: float(np.std(v, ddof=1)) if len(v) > 1 else math.nan for k, v in values.items()}
+    same_bed = {k: math.nan for k in INDICES}
+    if PERTURBED_LABEL in runs and not runs[PERTURBED_LABEL]["failed"]:
+        same_bed = {k: abs(runs[PERTURBED_LABEL][k] - runs[DEFAULT_LABEL][k]) for k in INDICES}
+    return dev, floor, same_bed
+
+
+def sweep_labels(data: dict) -> list[str]:
+    """The settings charted (the perturbed default is a floor, not a setting)."""
+    return [label for label, _ in SETTINGS if label in data["runs"] and label != PERTURBED_LABEL]
+
+
+def pareto(points: list[tuple[float, float, str]]) -> list[tuple[float, float, str]]:
+    """Points no other point beats on both cost and error, cheapest first."""
+    front, best = [], math.inf
+    for c, e, label in sorted(points):
+        if e < best:
+            front.append((c, e, label))
+            best = e
+    return front
+
+
+def chart(data: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    dev, floor, same_bed = deviations(data)
+    runs = data["runs"]
+    labels = [label for label in sweep_labels(data) if label != REFERENCE_LABEL]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7.5))
+    markers = {"increment spring (0.2)": "D", "dt follows T_R (0.2)": "^"}
+    for ax, k in zip(axes.flat, INDICES):
+        points = []
+        failed = [label for label in labels if runs[label]["failed"]]
+        if failed:
+            ax.text(0.98, 0.98, "stopped by the guard:\n" + "\n".join(failed), transform=ax.transAxes,
+                    ha="right", va="top", fontsize=6, color="#D55E00")
+        for label in labels:
+            r = runs[label]
+            if r["failed"]:
+                continue
+            e = max(dev[label][k], 1e-7)
+            points.append((r["wall_s"], e, label))
+            ax.loglog(r["wall_s"], e, markers.get(label, "o"), color="#0072B2", alpha=0.8)
+            ax.annotate(label.replace(" (default)", ""), (r["wall_s"], e), fontsize=6, xytext=(3, 3),
+                        textcoords="offset points")
+        front = pareto(points)
+        if front:
+            ax.loglog([p[0] for p in front], [p[1] for p in front], "-", color="#009E73", label="Pareto front")
+        if DEFAULT_LABEL in dict((p[2], p) for p in points):
+            d = next(p for p in points if p[2] == DEFAULT_LABEL)
+            ax.loglog(d[0], d[1], "s", mfc="none", mec="black", ms=13, label="default (0.2 T_R)")
+        if not math.isnan(floor[k]):
+            ax.axhline(floor[k], color="grey", ls="--", label=f"replicate beds: 1 std ({len(FLOOR_SEEDS)} seeds)")
+        if not math.isnan(same_bed[k]):
+            ax.axhline(max(same_bed[k], 1e-7), color="#CC79A7", ls=":", label="same bed, dt + 0.1 % (chaos)")
+        ax.set_title(f"{k}: |value - reference at 0.05 T_R|", fontsize=9)
+        ax.set_xlabel("wall time of 20 s soak (s), 1 thread")
+        ax.set_ylabel(f"|{k} - {k}_ref|")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=6, loc="best")
+    fig.suptitle("Speed against accuracy, SR 2 mixed bed (2247 spheres), same settled bed for every setting",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
+
+
+def table(data: dict) -> str:
+    dev, floor, same_bed = deviations(data)
+    runs = data["runs"]
+    head = ("| setting | steps | wall (s) | particle-steps/s | " + " | ".join(f"{k}" for k in INDICES)
+            + " | " + " | ".join(f"dev {k} / floor" for k in INDICES) + " | Pareto (of 4) |")
+    out = [head, "|" + "---|" * (5 + 2 * len(INDICES))]
+    fronts = {}
+    for k in INDICES:
+        pts = [(runs[l]["wall_s"], dev[l][k], l) for l in sweep_labels(data) if dev.get(l) is not None
+               and l != REFERENCE_LABEL]
+        fronts[k] = {p[2] for p in pareto(pts)}
+    names = sweep_labels(data) + [l for l in runs if l not in sweep_labels(data)]
+    for label in names:
+        r = runs[label]
+        rate = r["steps"] * r["spheres"] / r["wall_s"] if r.get("wall_s") else math.nan
+        if r["failed"]:
+            out.append(f"| {label} | {r['steps']} | - | - | failed {r['message'][:110]}... |"
+                       + " |" * (2 * len(INDICES)))
+            continue
+        vals = " | ".join(f"{r[k]:.4f}" for k in INDICES)
+        ratios = " | ".join("ref" if label == REFERENCE_LABEL else
+                            (f"{dev[label][k] / floor[k]:.2f}" if dev.get(label) and floor[k] > 0 else "-")
+                            for k in INDICES)
+        charted = label in sweep_labels(data) and label != REFERENCE_LABEL
+        on = sum(label in fronts[k] for k in INDICES) if charted else "-"
+        out.append(f"| {label} | {r['steps']} | {r['wall_s']:.1f} | {rate:.3g} | {vals} | {ratios} | {on} |")
+    floor_row = " | ".join(f"{floor[k]:.4f}" for k in INDICES)
+    out.append(f"| floor: replicate beds (std of seeds {', '.join(map(str, FLOOR_SEEDS))}) | | | | {floor_row} |"
+               + " |" * len(INDICES) + " |")
+    same_row = " | ".join(f"{same_bed[k]:.4f}" for k in INDICES)
+    out.append(f"| floor: same bed, dt + 0.1 % (abs. difference) | | | | {same_row} |" + " |" * len(INDICES) + " |")
+    return "\n".join(out)
+
+
+def write_doc(data: dict, path: Path) -> None:
+    path.write_text(
+        "## Speed against accuracy: the SR 2 bed\n\n"
+        "Regenerate with `python benchmarks/bed_accuracy.py` (runs what is missing; `--from-json` redraws). "
+        "Every setting soaks the same settled bed (seed 1) for 20 s; deviation = |index - index of the "
+        "0.05 T_R reference| at t = 20 s (vbar_p: its mean over the soak). The floor is the standard "
+        "deviation of each index over three replicate beds (seeds 1-3, default settings): a deviation / floor "
+        "below 1 is inside the bed-to-bed noise. Wall time: soak only, one thread, two runs at a time "
+        f"on {data['machine']} (load {data['load_average']} at the end).\n\n"
+        f"![speed against accuracy, SR 2 bed](../benchmarks/results/bed_accuracy.png)\n\n{table(data)}\n")
+    print(f"wrote {path}")
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--from-json", action="store_true", help="chart the saved results, run nothing")
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--soak", type=float, default=0.0, help="soak time (s); default the case's 20 s")
+    p.add_argument("--rerun", action="store_true", help="rerun settings already in the JSON")
+    p.add_argument("--json", type=Path, default=RESULTS / "bed_accuracy.json")
+    p.add_argument("--doc", type=Path, default=ROOT / "docs" / "bed-accuracy.md")
+    p.add_argument("--prepare", nargs=2, help=argparse.SUPPRESS)
+    p.add_argument("--soak-one", nargs=3, help=argparse.SUPPRESS)
+    args = p.parse_args()
+    if args.prepare:
+        prepare_bed(int(args.prepare[0]), Path(args.prepare[1]))
+        return 0
+    if args.soak_one:
+        bed, out, overrides = args.soak_one
+        result = soak(Path(bed), json.loads(overrides), Path(out))
+        (Path(out) / "bed_accuracy.json").write_text(json.dumps(result))
+        return 0
+    saved = json.loads(args.json.read_text()) if args.json.is_file() else {}
+    data = saved if args.from_json else run_all(args, saved)
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(data, indent=2))
+    chart(data, args.json.with_suffix(".png"))
+    write_doc(data, args.doc)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
