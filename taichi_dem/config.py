@@ -159,6 +159,11 @@ class ExecutionSettings:
     parallel_above: int = field(default=20000, metadata={"check": _check(_positive, "a sphere count > 0")})
     # Longest stretch of steps run by one launch in fused mode.
     steps_per_launch: int = field(default=500, metadata={"check": _check(_positive, "a step count > 0")})
+    # Renumber the spheres in cell order every sort_interval steps, so that neighbours
+    # sit near each other in memory: on, off, or auto (on from sort_above spheres).
+    spatial_sort: str = field(default="auto", metadata={"choices": ("auto", "on", "off")})
+    sort_above: int = field(default=10000, metadata={"check": _check(_positive, "a sphere count > 0")})
+    sort_interval: int = field(default=1000, metadata={"check": _check(_positive, "a step count > 0")})
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,14 @@ def choose_mode(case: Case, count: int, arch: str = "cpu", threads: int | None =
     return mode
 
 
+def sorting_on(case: Case, count: int) -> bool:
+    """Spatial sorting: auto turns it on from execution.sort_above spheres, where the
+    bed no longer fits in cache (BENCHMARKS.md: a 100k lattice in random order costs
+    1.44x its cell-ordered self per step)."""
+    mode = case.execution.spatial_sort
+    return mode == "on" or (mode == "auto" and count >= case.execution.sort_above)
+
+
 def capacity_for(case: Case) -> int:
     if case.contact.neighbour_capacity:
         return case.contact.neighbour_capacity
@@ -71,6 +79,8 @@ class Engine:
         self.swelling = SwellingLaw(case, self.fields)
         self.gravity = ti.Vector(list(case.gravity))
         self.steps_done = self.fields.field(ti.i32)
+        self.sorting = sorting_on(case, count)
+        self.steps_since_sort = case.execution.sort_interval  # sort before the first step
         self.fields.finalize()
         for part in (self.state, self.contact, self.grid, self.swelling):
             part.initialise()
@@ -225,27 +235,89 @@ class Engine:
             # Launches of at most execution.steps_per_launch steps: long enough that a
             # launch's cost vanishes, short enough that Ctrl-C and progress stay live.
             chunk = self.case.execution.steps_per_launch
+            if self.sorting:
+                chunk = min(chunk, self.case.execution.sort_interval)
             done = 0
             while done < steps:
                 n = min(chunk, steps - done)
+                self._sort_if_due()
                 self.steps_done[None] = steps_done_before + done
                 self.advance_fused(n, soak_start, dt, int(swelling_on))
                 self._raise_on_overflow()
                 done += n
+                self.steps_since_sort += n
             return
         for s in range(1, steps + 1):
+            self._sort_if_due()
             self.begin_steps(soak_start + (steps_done_before + s) * dt, dt, int(swelling_on))
             self._rebuild_if_needed()
             self.accumulate_contact_forces(dt)
             self.finish_steps(dt)
+            self.steps_since_sort += 1
+
+    # ------------------------------------------------------------ spatial sorting
+    def _sort_if_due(self) -> None:
+        if self.sorting and self.steps_since_sort >= self.case.execution.sort_interval:
+            self.spatial_sort()
+
+    def spatial_sort(self) -> None:
+        """Renumber the active spheres in cell order (z, then y, then x), so that a
+        sphere's neighbours sit near it in memory.  Every per-sphere field moves with
+        its sphere; the neighbour lists are renumbered and each pair's spring goes with
+        it (negated when the pair's order flips, since a spring is stored for the pair
+        seen from its first sphere).  Ids stay: snapshots are in id order.  Only the
+        order of floating-point sums changes."""
+        self.steps_since_sort = 0
+        state, grid = self.state, self.grid
+        n = state.active_count
+        x = state.x.to_numpy()[:n]
+        cell = np.floor((x - x.min(axis=0)) / max(float(grid.cell_size[None]), 1e-300))
+        cell = np.nan_to_num(cell, nan=0.0, posinf=0.0, neginf=0.0).clip(0, 2 ** 20).astype(np.int64)
+        extent = cell.max(axis=0) + 1
+        order = np.argsort((cell[:, 2] * extent[1] + cell[:, 1]) * extent[0] + cell[:, 0], kind="stable")
+        if not np.array_equal(order, np.arange(n)):
+            self.renumber(order)
+
+    def renumber(self, order: np.ndarray) -> None:
+        """Move the sphere in slot order[k] to slot k, for the active slots."""
+        state, grid = self.state, self.grid
+        n = state.active_count
+        new_slot = np.empty(n, dtype=np.int64)
+        new_slot[order] = np.arange(n)
+        pairs, springs = grid.pairs()
+        a, b = new_slot[pairs[:, 0]], new_slot[pairs[:, 1]]
+        flipped = a > b
+        springs[flipped] *= -1.0
+        first, second = np.minimum(a, b), np.maximum(a, b)
+        by_first = np.lexsort((second, first))
+        first, second, springs = first[by_first], second[by_first], springs[by_first]
+        counts = np.bincount(first, minlength=state.count)
+        if counts.max(initial=0) > self.capacity:
+            raise self._capacity_error(int(counts.max()))
+        rank = np.arange(len(first)) - (np.cumsum(counts) - counts)[first]
+        neighbours = np.zeros((state.count, self.capacity), dtype=np.int32)
+        pair_springs = np.zeros((state.count, self.capacity, 3))
+        neighbours[first, rank] = second
+        pair_springs[first, rank] = springs
+        for f in [getattr(state, name) for name in state.PER_SPHERE] + [grid.x_at_build, grid.r_at_build,
+                                                                     grid.wall_springs]:
+            values = f.to_numpy()
+            values[:n] = values[:n][order]
+            f.from_numpy(values)
+        grid.neighbour_count.from_numpy(counts.astype(np.int32))
+        grid.neighbours.from_numpy(neighbours)
+        grid.springs.from_numpy(pair_springs)
 
     def _raise_on_overflow(self) -> None:
         needed = int(self.grid.overflow_needed[None])
         if needed:
-            raise CapacityError(
-                f"a sphere has {needed} neighbours within reach but the neighbour list holds "
-                f"{self.capacity}; set contact.neighbour_capacity = {int(needed * 1.5) + 1} in the case "
-                f"(or --set contact.neighbour_capacity={int(needed * 1.5) + 1})")
+            raise self._capacity_error(needed)
+
+    def _capacity_error(self, needed: int) -> CapacityError:
+        return CapacityError(
+            f"a sphere has {needed} neighbours within reach but the neighbour list holds "
+            f"{self.capacity}; set contact.neighbour_capacity = {int(needed * 1.5) + 1} in the case "
+            f"(or --set contact.neighbour_capacity={int(needed * 1.5) + 1})")
 
     def load(self, x, v, omega, radius, dry_radius, dry_mass, mass, species, active=None) -> None:
         self.state.load(x, v, omega, radius, dry_radius, dry_mass, mass, species)
@@ -255,13 +327,24 @@ class Engine:
         self.grid.neighbour_count.fill(0)
         self.grid.skin_used[None] = 1e300
 
+    def pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """The listed pairs as (M, 2) 0-based ids (first < second) and each pair's
+        spring (M, 3), stored as seen from the first sphere of the pair."""
+        pairs, springs = self.grid.pairs()
+        if len(pairs) == 0:
+            return pairs, springs
+        ids = self.state.ids()[pairs]
+        flipped = ids[:, 0] > ids[:, 1]
+        springs[flipped] *= -1.0
+        return np.sort(ids, axis=1), springs
+
     def contacts(self, snapshot: dict | None = None) -> np.ndarray:
-        """(M, 2) pairs of spheres that overlap now (positions and radii from
-        ``snapshot`` when given, else copied from the device)."""
-        pairs, _ = self.grid.pairs()
+        """(M, 2) 0-based ids (rows of a snapshot) of the pairs that overlap now, from
+        ``snapshot``'s positions and radii when given, else the device's."""
+        pairs, _ = self.pairs()
         if len(pairs) == 0:
             return pairs
-        x = snapshot["x"] if snapshot is not None else self.state.x.to_numpy()
-        r = snapshot["radius"] if snapshot is not None else self.state.radius.to_numpy()
+        snapshot = snapshot if snapshot is not None else self.state.snapshot()
+        x, r = snapshot["x"], snapshot["radius"]
         d = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
         return pairs[d < r[pairs[:, 0]] + r[pairs[:, 1]]]

@@ -24,11 +24,14 @@ class ParticleState:
         self.mass = ti.field(dtype)
         self.inertia = ti.field(dtype)
         self.species = ti.field(ti.i32)
+        # The sphere's id (0-based, fixed for the run) held in each slot: slots are
+        # renumbered in cell order (Engine.spatial_sort); snapshots are in id order.
+        self.ident = ti.field(ti.i32)
         # What a contact reads of its partner j sits together (one record per sphere),
         # and so do the loads a contact writes.
         alloc.place(count, self.x, self.v, self.omega, self.radius, self.mass, self.species)
         alloc.place(count, self.force, self.torque)
-        alloc.place(count, self.dry_radius, self.dry_mass, self.inertia)
+        alloc.place(count, self.dry_radius, self.dry_mass, self.inertia, self.ident)
         # Spheres 0..active-1 take part; the rest wait (a layered bed adds its upper
         # layers later without a new state).
         self.active = alloc.field(ti.i32)
@@ -46,6 +49,7 @@ class ParticleState:
         self.mass.from_numpy(np.asarray(mass, dtype=np.float64))
         self.inertia.from_numpy(sphere_inertia_host(np.asarray(mass, float), np.asarray(radius, float)))
         self.species.from_numpy(np.asarray(species, dtype=np.int32))
+        self.ident.from_numpy(np.arange(self.count, dtype=np.int32))
         self.force.fill(0.0)
         self.torque.fill(0.0)
 
@@ -64,6 +68,7 @@ class ParticleState:
             self.mass[i] = mass[k]
             self.inertia[i] = sphere_inertia(mass[k], radius[k])
             self.species[i] = species[k]
+            self.ident[i] = i  # slots below start hold ids below start, in any order
 
     def append(self, x, radius, mass, species) -> None:
         """Activate more spheres at rest (dry), after the active ones; the state of the
@@ -82,13 +87,24 @@ class ParticleState:
     def active_count(self) -> int:
         return int(self.active[None])
 
+    # Per-sphere fields a renumbering permutes (Engine.spatial_sort).
+    PER_SPHERE = ("x", "v", "omega", "force", "torque", "radius", "dry_radius", "dry_mass", "mass", "inertia",
+                  "species", "ident")
+
+    def ids(self) -> np.ndarray:
+        """The 0-based id held by each active slot."""
+        return self.ident.to_numpy()[:self.active_count]
+
     def snapshot(self) -> dict:
-        """numpy copies of the active spheres: id (1-based), species, x, v, omega, f,
-        radius, mass, dry_radius, dry_mass."""
+        """numpy copies of the active spheres in id order: id (1-based), species, x, v,
+        omega, f, radius, mass, dry_radius, dry_mass."""
         n = self.active_count
         fields = {"species": self.species, "x": self.x, "v": self.v, "omega": self.omega,
                   "f": self.force, "radius": self.radius, "mass": self.mass,
                   "dry_radius": self.dry_radius, "dry_mass": self.dry_mass}
+        ids = self.ids()
+        slot_of = np.empty(n, dtype=np.int64)
+        slot_of[ids] = np.arange(n)
         out = {"id": np.arange(1, n + 1, dtype=np.int64)}
-        out.update({name: f.to_numpy()[:n] for name, f in fields.items()})
+        out.update({name: f.to_numpy()[:n][slot_of] for name, f in fields.items()})
         return out

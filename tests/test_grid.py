@@ -35,7 +35,7 @@ def polydisperse_case(count, size_ratio, seed, swelling=None, capacity=0, layout
 
 
 def listed_pairs(sim):
-    pairs, _ = sim.engine.grid.pairs()
+    pairs, _ = sim.engine.pairs()
     return set(map(tuple, pairs.tolist()))
 
 
@@ -96,7 +96,7 @@ def sticking_pair():
 
 
 def springs_by_pair(sim):
-    pairs, springs = sim.engine.grid.pairs()
+    pairs, springs = sim.engine.pairs()
     return {tuple(p): s.copy() for p, s in zip(pairs.tolist(), springs)}
 
 
