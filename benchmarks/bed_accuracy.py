@@ -276,6 +276,54 @@ def table(data: dict) -> str:
     return "\n".join(out)
 
 
+READING = """Reading. Each floor is estimated from few runs (five beds; one same-bed pair), so
+"within the noise" is a coarse test. Settings from 0.1 to 0.4 T_R all run, but the
+larger steps move M1 (and 0.4 T_R also S) beyond both floors, while 0.1 and 0.2 T_R and
+the increment spring stay inside them on all four indices: the default 0.2 T_R is the
+cheapest setting that the bed's indices cannot tell from the 0.05 T_R reference. It also
+keeps a 2.5x margin to the step at which this bed blows up (0.5 T_R, in its first half
+second) and is the step of the study's LIGGGHTS runs, so the two compare step for step.
+The time step that follows the Rayleigh time (`time.follow_rayleigh`) saves 25 % of the
+wall time but moves S by 1.7 floors: it stays opt-in. The increment spring costs ~13 %
+more here (one run each, two runs at a time) and changes nothing measurable in this bed,
+where radii grow slowly against a contact's lifetime: LIGGGHTS' history form stays the
+default, which keeps the cross-check with LIGGGHTS exact."""
+
+
+def findings(data: dict) -> str:
+    """What the figures say, computed from them."""
+    dev, floor, same_bed = deviations(data)
+    runs = data["runs"]
+    labels = [l for l in sweep_labels(data) if l != REFERENCE_LABEL]
+    failed = [l for l in labels if runs[l]["failed"]]
+    stable = [l for l in labels if not runs[l]["failed"]]
+    worst = max(((dev[l][k] / floor[k], l, k) for l in stable for k in INDICES if floor[k] > 0), default=None)
+    chaos = ", ".join(f"{k} {same_bed[k] / floor[k]:.2f}" for k in INDICES if floor[k] > 0)
+    fronts = {k: {p[2] for p in pareto([(runs[l]["wall_s"], dev[l][k], l) for l in stable])} for k in INDICES}
+    on_front = [k for k in INDICES if DEFAULT_LABEL in fronts[k]]
+    default, fastest = runs[DEFAULT_LABEL], min(stable, key=lambda l: runs[l]["wall_s"])
+    noise = {k: np.nanmax([floor[k], same_bed[k]]) for k in INDICES}
+    excess = {l: max(dev[l][k] / noise[k] for k in INDICES if noise[k] > 0) for l in stable}
+    within = sorted((l for l in stable if excess[l] <= 1), key=lambda l: runs[l]["wall_s"])
+    beyond = [f"{l} ({excess[l]:.1f}x)" for l in stable if excess[l] > 1]
+    lines = [
+        f"- Stopped by the stability guard: {', '.join(failed) or 'none'}"
+        + (f" ({'; '.join(runs[l]['message'].split(':')[0] for l in failed)})." if failed else "."),
+        f"- Largest deviation of a stable setting: {worst[0]:.1f} replicate floors ({worst[2]}, {worst[1]})."
+        if worst else "- No stable setting to compare.",
+        f"- Two runs of the default 0.1 % apart in dt, same bed, differ by (in replicate floors): {chaos}. "
+        "Where that is near 1, deviations of that size are chaos (granular flow amplifies round-off), "
+        "not time-step error: the bed indices cannot rank settings more finely than that.",
+        f"- Noise per index = the larger floor. Within it on all four indices: {', '.join(within) or 'none'}"
+        + (f"; the cheapest of these is {within[0]} ({runs[within[0]]['wall_s']:.1f} s)" if within else "")
+        + f". Beyond it on some index (largest deviation / noise): {', '.join(beyond) or 'none'}.",
+        f"- The default ({default['wall_s']:.1f} s) is on the Pareto front for {len(on_front)} of 4 indices "
+        f"({', '.join(on_front) or 'none'}); the fastest stable setting is {fastest} "
+        f"({runs[fastest]['wall_s']:.1f} s).",
+    ]
+    return "\n".join(lines)
+
+
 def write_doc(data: dict, path: Path) -> None:
     path.write_text(
         "## Speed against accuracy: the SR 2 bed\n\n"
@@ -285,7 +333,8 @@ def write_doc(data: dict, path: Path) -> None:
         "deviation of each index over three replicate beds (seeds 1-3, default settings): a deviation / floor "
         "below 1 is inside the bed-to-bed noise. Wall time: soak only, one thread, two runs at a time "
         f"on {data['machine']} (load {data['load_average']} at the end).\n\n"
-        f"![speed against accuracy, SR 2 bed](../benchmarks/results/bed_accuracy.png)\n\n{table(data)}\n")
+        f"![speed against accuracy, SR 2 bed](../benchmarks/results/bed_accuracy.png)\n\n{table(data)}\n\n"
+        f"Findings (computed from the table):\n\n{findings(data)}\n\n{READING}\n")
     print(f"wrote {path}")
 
 

@@ -76,8 +76,8 @@ class StabilityGuard:
         ratio = dt / rayleigh_time
         if ratio > self.case.time.rayleigh_fraction * 1.0001:
             return (f"likely cause: time step {dt:.3g} s is {ratio:.2f}x the Rayleigh time {rayleigh_time:.3g} s "
-                    f"of the smallest sphere (measured: impacts gain energy above 0.5-0.7x the Rayleigh time, "
-                    f"docs/stability.md); use time.step = \"auto\" ({self.case.time.rayleigh_fraction:g} x Rayleigh "
+                    f"of the smallest sphere (measured: impacts gain energy above 0.5-0.7x the Rayleigh time and "
+                    f"the study's SR 2 bed blows up at 0.5x, docs/stability.md); use time.step = \"auto\" ({self.case.time.rayleigh_fraction:g} x Rayleigh "
                     "time) or a smaller step")
         return (f"time step {dt:.3g} s is {ratio:.2f}x the Rayleigh time {rayleigh_time:.3g} s; "
                 "likely cause: spheres created overlapping (explicit particles) or a load the contact stiffness "

@@ -23,3 +23,50 @@ def test_default_fraction_of_the_rayleigh_time_is_accurate_for_slow_impacts():
 
 def test_above_the_boundary_an_impact_gains_energy():
     assert wall_impact(0.7) > 1.0  # rebounds faster than it came: energy created
+
+
+# The study's SR 2 bed (benchmarks/bed_accuracy.py): 0.4 T_R soaks the full 20 s, 0.5 T_R
+# blows up (NaN) within the first half second.  Both sides, for 1 s of soaking, from the
+# same bed settled at the default step.
+@pytest.fixture(scope="module")
+def settled_sr2_bed(tmp_path_factory):
+    import csv
+    from pathlib import Path
+
+    case = taichi_dem.load_case(Path(__file__).parents[1] / "cases" / "mixed_sr2.toml",
+                                overrides=["output.vtk=false", "output.renders=false", "output.plots=false"])
+    sim = taichi_dem.Simulation(case)
+    sim.prepare()
+    snap = sim.engine.state.snapshot()
+    sim.close()
+    path = tmp_path_factory.mktemp("bed") / "bed.csv"
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["x", "y", "z", "species", "vx", "vy", "vz"])
+        for x, s, v in zip(snap["x"], snap["species"], snap["v"]):
+            w.writerow([*map(float, x), case.species[s].name, *map(float, v)])
+    return path
+
+
+def soak_sr2(bed, fraction, tmp_path):
+    from pathlib import Path
+
+    case = taichi_dem.load_case(Path(__file__).parents[1] / "cases" / "mixed_sr2.toml", overrides=[
+        "preparation.method=explicit", f"preparation.file={bed}", f"time.rayleigh_fraction={fraction}",
+        "time.soak=1.0", "output.vtk=false", "output.renders=false", "output.plots=false"])
+    sim = taichi_dem.Simulation(case)
+    try:
+        sim.run(tmp_path / f"f{fraction}", progress=False)
+    finally:
+        sim.close()
+
+
+def test_sr2_bed_soaks_quietly_just_below_its_boundary(settled_sr2_bed, tmp_path):
+    soak_sr2(settled_sr2_bed, 0.4, tmp_path)
+
+
+def test_sr2_bed_blows_up_just_above_its_boundary(settled_sr2_bed, tmp_path):
+    from taichi_dem.errors import StabilityError
+
+    with pytest.raises(StabilityError, match="non-finite|left the box|overlap reached|kinetic energy"):
+        soak_sr2(settled_sr2_bed, 0.5, tmp_path)
