@@ -162,17 +162,19 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
     pairs = int(engine.grid.neighbour_count.to_numpy()[:n].sum())
     contacts = len(engine.contacts())
     # Phases on their own, on a copy of the state (they move spheres and springs).
-    saved = {name: getattr(engine.state, name).to_numpy() for name in
-             ("x", "v", "omega", "force", "torque", "radius", "mass", "inertia")}
-    saved_springs = engine.grid.springs.to_numpy()
+    # (A dense grid's rebuild renumbers the spheres, so every per-sphere field and the
+    # lists are saved and restored, not just the moving state.)
+    kept = [getattr(engine.state, name) for name in engine.state.PER_SPHERE] + [
+        engine.grid.neighbour_count, engine.grid.neighbours, engine.grid.springs, engine.grid.wall_springs,
+        engine.grid.x_at_build, engine.grid.r_at_build]
+    saved = [(f, f.to_numpy()) for f in kept]
     timers = _phase_timers(engine)
     reps = 20  # few enough that the bed does not drift far from its state
     for name, fn in timers.items():  # compile
         fn(1) if name == "detection" else fn(1, sim.dt)
     def restore():
-        for name, values in saved.items():
-            getattr(engine.state, name).from_numpy(values)
-        engine.grid.springs.from_numpy(saved_springs)
+        for f, values in saved:
+            f.from_numpy(values)
 
     per_step = {}
     for name, fn in timers.items():

@@ -79,7 +79,7 @@ class Engine:
         self.swelling = SwellingLaw(case, self.fields)
         self.gravity = ti.Vector(list(case.gravity))
         self.steps_done = self.fields.field(ti.i32)
-        self.sorting = sorting_on(case, count)
+        self.sorting = sorting_on(case, count) and not self.grid.renumbers  # dense grids sort at every build
         self.steps_since_sort = case.execution.sort_interval  # sort before the first step
         self.fields.finalize()
         for part in (self.state, self.contact, self.grid, self.swelling):

@@ -14,7 +14,12 @@ Two layouts, chosen at set-up (``contact.grid``):
   sphere is skipped so no pair is listed twice.
 
 Each sphere i keeps a half list of neighbours j > i with r_i + r_j + skin > |x_i - x_j|
-and the tangential spring of each.  The list stays valid while no sphere has moved
+and the tangential spring of each.  On a dense grid the spheres are renumbered in cell
+order at every build (every per-sphere field moves with its sphere; ids stay, see
+state.py), so a sphere's partners j > i are the rest of its own row of cells and the
+four rows above it, contiguous runs of slots: a half stencil without a j > i test, and
+neighbours near each other in memory.  The hashed layout lists by walking each of the
+27 cells from its highest index down to j <= i.  The list stays valid while no sphere has moved
 or grown by more than half the skin since the build:
     2 max_i (|x_i - x_i,build| + (r_i - r_i,build)) < skin,
 so rebuilds happen only when the skin is used up (radius growth counts).
@@ -33,6 +38,16 @@ CELL_CLAMP = 1 << 20  # cell indices are clamped to +-2^20: a NaN or runaway pos
 
 
 DENSE_CELLS_PER_SPHERE = 8
+# Rows of three cells (dz, dy offsets) holding a dense-grid sphere's partners j > i once
+# cells are in slot order: its own row (from the next slot on), then the four rows above.
+UPPER_ROWS = ((0, 0), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
+def _twin(alloc, f, n: int):
+    """A field of f's element type over n spheres."""
+    if isinstance(f, ti.MatrixField):
+        return alloc.vector(f.n, f.dtype, n)
+    return alloc.field(f.dtype, n)
 
 
 def bucket_count_for(n: int) -> int:
@@ -84,6 +99,13 @@ class NeighbourGrid:
         self.new_neighbours = alloc.field(ti.i32, (n, capacity))
         self.new_springs = alloc.vector(3, ti.f64, (n, capacity))
         self.wall_springs = alloc.vector(3, ti.f64, (n, 6))
+        # Dense grids renumber the spheres in cell order at every build (below): the
+        # per-sphere fields go through these twins.
+        self.renumbers = layout == "dense"
+        if self.renumbers:
+            fields = [getattr(state, name) for name in state.PER_SPHERE]
+            self.moves = [(f, _twin(alloc, f, n)) for f in fields]  # (field, its twin)
+            self.moved_wall_springs = alloc.vector(3, ti.f64, (n, 6))
         self.x_at_build = alloc.vector(3, ti.f64, n)
         self.r_at_build = alloc.field(ti.f64, n)
         # Scalars: cell edge and skin of the current lists, skin used since the build,
@@ -233,6 +255,80 @@ class NeighbourGrid:
         if needed > self.capacity:
             ti.atomic_max(self.overflow_needed[None], needed)
 
+    # ------------------------------------------------------------ dense: cell order
+    @ti.func
+    def gather_moved(self, k):
+        """Slot k's sphere-to-be (old slot sorted_spheres[k]) into the twins."""
+        old = self.sorted_spheres[k]
+        for move in ti.static(self.moves):
+            field, twin = ti.static(move)
+            twin[k] = field[old]
+        for w in ti.static(range(6)):
+            self.moved_wall_springs[k, w] = self.wall_springs[old, w]
+
+    @ti.func
+    def place_moved(self, k, forward: ti.template()):
+        """forward: slot k takes its twin (cells in slot order); else the twin goes
+        back to its old slot (undo, when a list would overflow)."""
+        target = k
+        if ti.static(not forward):
+            target = self.sorted_spheres[k]
+        for move in ti.static(self.moves):
+            field, twin = ti.static(move)
+            field[target] = twin[k]
+        for w in ti.static(range(6)):
+            self.wall_springs[target, w] = self.moved_wall_springs[k, w]
+
+    @ti.func
+    def carried_spring_renumbered(self, i, j):
+        """The spring of new slots (i, j) from the old lists, found under the old
+        slots; negated when the old pair was stored the other way round."""
+        oi, oj = self.sorted_spheres[i], self.sorted_spheres[j]
+        spring = ti.Vector([0.0, 0.0, 0.0])
+        if oi < oj:
+            spring = history.carried_spring(self.neighbours, self.springs, self.neighbour_count[oi], oi, oj)
+        else:
+            spring = -history.carried_spring(self.neighbours, self.springs, self.neighbour_count[oj], oj, oi)
+        return spring
+
+    @ti.func
+    def list_upper_neighbours(self, i):
+        """New half list of slot i on a dense grid whose cells are in slot order: the
+        partners j > i are exactly the rest of i's row of three cells and the four rows
+        above it (13 cells, a half stencil), each a contiguous run of slots: no test of
+        j > i, no per-cell walk."""
+        xi = self.state.x[i]
+        ri = self.state.radius[i]
+        skin = self.skin[None]
+        n = self.cells_per_axis[None]
+        home = self.cell_of(xi)
+        b = self.bucket_of(home)
+        first_x = -1 if home[0] > 0 else 0
+        last_x = 1 if home[0] + 1 < n[0] else 0
+        count = 0
+        needed = 0
+        for row in ti.static(range(len(UPPER_ROWS))):
+            dz = ti.static(UPPER_ROWS[row][0])
+            dy = ti.static(UPPER_ROWS[row][1])
+            cy = home[1] + dy
+            if cy >= 0 and cy < n[1] and home[2] + dz < n[2]:
+                centre = b + (dz * n[1] + dy) * n[0]
+                start = self.bucket_start[centre + first_x]
+                if ti.static(row == 0):
+                    start = i + 1
+                end = self.bucket_start[centre + last_x] + self.bucket_size[centre + last_x]
+                for j in range(start, end):
+                    reach = ri + self.state.radius[j] + skin
+                    if (self.state.x[j] - xi).norm_sqr() < reach * reach:
+                        needed += 1
+                        if count < self.capacity:
+                            self.new_neighbours[i, count] = j
+                            self.new_springs[i, count] = self.carried_spring_renumbered(i, j)
+                            count += 1
+        self.new_count[i] = count
+        if needed > self.capacity:
+            ti.atomic_max(self.overflow_needed[None], needed)
+
     @ti.func
     def commit_list(self, i):
         count = self.new_count[i]
@@ -253,13 +349,25 @@ class NeighbourGrid:
         self.prefix_sum_buckets()
         for i in range(self.state.active[None]):
             self.place_sphere(i)
-        for i in range(self.state.active[None]):
-            self.list_neighbours(i)
+        if ti.static(self.renumbers):
+            for k in range(self.state.active[None]):
+                self.gather_moved(k)
+            for k in range(self.state.active[None]):
+                self.place_moved(k, True)
+            for i in range(self.state.active[None]):
+                self.list_upper_neighbours(i)
+        else:
+            for i in range(self.state.active[None]):
+                self.list_neighbours(i)
         if self.overflow_needed[None] == 0:
             for i in range(self.state.active[None]):
                 self.commit_list(i)
             self.skin_used[None] = 0.0
             self.rebuild_count[None] += 1
+        if ti.static(self.renumbers):
+            if self.overflow_needed[None] != 0:
+                for k in range(self.state.active[None]):
+                    self.place_moved(k, False)  # back to the old slots, which the old lists use
 
     # ------------------------------------------------------------ parallel rebuild
     @ti.kernel
@@ -288,9 +396,24 @@ class NeighbourGrid:
             self.place_sphere(i)
 
     @ti.kernel
+    def renumber_in_cell_order(self):
+        for k in range(self.state.active[None]):
+            self.gather_moved(k)
+        for k in range(self.state.active[None]):
+            self.place_moved(k, True)
+
+    @ti.kernel
+    def undo_renumbering(self):
+        for k in range(self.state.active[None]):
+            self.place_moved(k, False)
+
+    @ti.kernel
     def list_all_neighbours(self):
         for i in range(self.state.active[None]):
-            self.list_neighbours(i)
+            if ti.static(self.renumbers):
+                self.list_upper_neighbours(i)
+            else:
+                self.list_neighbours(i)
 
     @ti.kernel
     def commit_lists(self):
@@ -305,9 +428,13 @@ class NeighbourGrid:
         self.bin_spheres()
         self.prefix_sum_kernel()
         self.place_spheres()
+        if self.renumbers:
+            self.renumber_in_cell_order()
         self.list_all_neighbours()
         if self.overflow_needed[None] == 0:
             self.commit_lists()
+        elif self.renumbers:
+            self.undo_renumbering()
 
     # ------------------------------------------------------------ host helpers
     def pairs(self):

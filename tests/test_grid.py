@@ -73,8 +73,9 @@ def test_spheres_outside_a_dense_grid_still_find_each_other():
     sim = taichi_dem.Simulation(taichi_dem.load_case(case))
     assert (0, 1) not in listed_pairs(sim)
     x = sim.engine.state.x.to_numpy()
-    x[0] = (0.0, 0.0, 0.5)
-    x[1] = (0.0, 0.0, 0.5 + 3.9e-3)
+    slot = {int(k): s for s, k in enumerate(sim.engine.state.ids())}  # slots may be renumbered
+    x[slot[0]] = (0.0, 0.0, 0.5)
+    x[slot[1]] = (0.0, 0.0, 0.5 + 3.9e-3)
     sim.engine.state.x.from_numpy(x)
     sim.engine.compute_loads()
     assert (0, 1) in listed_pairs(sim)

@@ -9,21 +9,29 @@ from builders import STIFF, brute_force_pairs, explicit_case, generated_case, sp
 from test_grid import polydisperse_case
 
 
-def with_sorting(case, mode, interval=1000):
+def with_sorting(case, mode, interval=1000, grid=None):
+    extra = [f"contact.grid={grid}"] if grid else []
     return taichi_dem.load_case(case.to_dict(), overrides=[f"execution.spatial_sort={mode}",
-                                                           f"execution.sort_interval={interval}"])
+                                                           f"execution.sort_interval={interval}"] + extra)
 
 
 def swelling_bed():
+    """A hashed grid: it keeps slot order between host sorts (a dense grid renumbers
+    the spheres at every build, tested below)."""
     swelling = {"law": "exponential", "rate": 5.0, "diameter_ratio": 2.0}
-    return polydisperse_case(300, 4.0, seed=7, swelling=swelling)
+    return polydisperse_case(300, 4.0, seed=7, swelling=swelling, layout="hashed")
 
 
+@pytest.mark.parametrize("renumbering", ["host sort", "dense builds"])
 @pytest.mark.parametrize("mode", ["fused", "parallel"])
-def test_sorted_run_equals_unsorted_run(mode):
+def test_sorted_run_equals_unsorted_run(mode, renumbering):
     base = taichi_dem.load_case(swelling_bed().to_dict(), overrides=[f"execution.mode={mode}"])
     plain = taichi_dem.Simulation(with_sorting(base, "off"))
-    sorted_ = taichi_dem.Simulation(with_sorting(base, "on", interval=25))
+    if renumbering == "host sort":
+        sorted_ = taichi_dem.Simulation(with_sorting(base, "on", interval=25))
+    else:
+        sorted_ = taichi_dem.Simulation(with_sorting(base, "off", grid="dense"))
+        assert sorted_.engine.grid.renumbers and not plain.engine.grid.renumbers
     plain.step(300)
     sorted_.step(300)
     assert not np.array_equal(sorted_.engine.state.ids(), np.arange(300))  # slots were renumbered
@@ -101,3 +109,31 @@ def test_auto_sorts_only_large_beds():
     assert sorting_on(case, case.execution.sort_above)
     assert sorting_on(with_sorting(case, "on"), 300)
     assert not sorting_on(with_sorting(case, "off"), 10 ** 7)
+
+
+def test_dense_builds_carry_a_flipped_sticking_pair_spring():
+    # sphere 0 lands on sphere 1 with a slip: a dense build puts the lower sphere, id 1,
+    # in the first slot; mid-contact the slots are swapped back, so the next build flips
+    # the stored pair and must negate its spring. With a build forced every 10 steps
+    # through the contact, the run must equal the hashed grid's.
+    material = dict(STIFF, friction=1.0, restitution=0.9)
+    r = 2e-3
+    parts = [sphere((0, 0, 2.0001 * r), v=(2e-3, 0, -0.1)), sphere((0, 0, 0))]
+    runs = {}
+    for grid in ("hashed", "dense"):
+        case = taichi_dem.load_case(explicit_case(parts, material=material, time={"step": 5e-6},
+                                                  contact={"grid": grid}))
+        sim = taichi_dem.Simulation(case)
+        assert sim.engine.grid.renumbers == (grid == "dense")
+        for k in range(30):
+            if grid == "dense" and k == 4:  # mid-contact: swap the slots on the host, so that
+                sim.engine.renumber(np.array([1, 0]))  # the next build must flip the pair back
+                assert sim.engine.state.ids().tolist() == [0, 1]
+            sim.engine.grid.skin_used[None] = 1e300  # rebuild at the next step
+            sim.step(10)
+        if grid == "dense":
+            assert sim.engine.state.ids().tolist() == [1, 0]
+        runs[grid] = sim.particles()
+    assert np.abs(runs["hashed"]["omega"]).max() > 0  # the slip spun the spheres
+    for key in ("x", "v", "omega"):
+        np.testing.assert_allclose(runs["dense"][key], runs["hashed"][key], rtol=1e-12, atol=1e-15)
