@@ -145,7 +145,7 @@ class ContactSettings:
     # Neighbour-list skin as a fraction of the current smallest radius.
     skin_fraction: float = field(default=0.4, metadata={"check": _check(_positive, "a fraction > 0")})
     # Cell grid layout: dense over the box, hashed over occupied cells, or auto (dense
-    # when the box holds at most 8 cells per sphere).
+    # when the box holds at most 16 cells per sphere).
     grid: str = field(default="auto", metadata={"choices": ("auto", "dense", "hashed")})
     # Neighbours stored per sphere (half list); 0 = sized from the final size ratio.
     neighbour_capacity: int = field(default=0, metadata={"check": _check(_non_negative, "a count >= 0 (0 = automatic)")})

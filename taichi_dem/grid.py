@@ -7,7 +7,7 @@ ascending index within a cell.
 Two layouts, chosen at set-up (``contact.grid``):
 - ``dense``: the box divided into cells, indices clamped to the box (a sphere
   outside it counts in the nearest boundary cell, which keeps the search exact).
-  Used when the box holds at most 8 cells per sphere at the smallest cell size.
+  Used when the box holds at most 16 cells per sphere at the smallest cell size.
 - ``hashed``: cells hashed into 2^k >= 2N buckets, so only occupied cells cost
   memory and the domain may be huge or open.  Two cells sharing a bucket only add
   candidates (the distance test rejects them); a bucket already visited for a
@@ -37,7 +37,7 @@ CELL_CLAMP = 1 << 20  # cell indices are clamped to +-2^20: a NaN or runaway pos
 # must not become an out-of-range index (that segfaults the CPU backend).
 
 
-DENSE_CELLS_PER_SPHERE = 8
+DENSE_CELLS_PER_SPHERE = 16  # a dense build prefix-sums every cell (about 1 ns each)
 # Rows of three cells (dz, dy offsets) holding a dense-grid sphere's partners j > i once
 # cells are in slot order: its own row (from the next slot on), then the four rows above.
 UPPER_ROWS = ((0, 0), (0, 1), (1, -1), (1, 0), (1, 1))
