@@ -3,6 +3,7 @@ writes its table with the machine and load, followed by the render and LIGGGHTS
 sections kept in docs/.
 
     python benchmarks/write_benchmarks_md.py            # measure, then write
+    python benchmarks/write_benchmarks_md.py --group size_ratio   # rerun one group
     python benchmarks/write_benchmarks_md.py --from-json benchmarks/results/engine.json
 """
 import argparse
@@ -103,11 +104,14 @@ def scaling_chart(data: dict, path: Path) -> None:
     print(f"wrote {path}")
 
 
-def measure(steps: int) -> dict:
-    """Run every bench group (each configuration in its own process)."""
+def measure(steps: int, only: list[str] | None = None, saved: dict | None = None) -> dict:
+    """Run the bench groups (each configuration in its own process); with ``only``,
+    just those, keeping the others from ``saved``."""
     load = os.getloadavg()[0]
-    groups, machine = {}, ""
+    groups, machine = dict((saved or {}).get("groups", {})), (saved or {}).get("machine", "")
     for name, (beds, threads) in GROUPS.items():
+        if only and name not in only:
+            continue
         part = RESULTS.with_name(f"engine_{name}.json")
         cmd = [sys.executable, "-m", "taichi_dem.cli", "bench", "--json", str(part)]
         cmd += [f"--bed={b}" for b in beds] + [f"--threads={t}" for t in threads]
@@ -124,12 +128,15 @@ def main() -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--from-json", type=Path, help="use saved results instead of measuring")
     p.add_argument("--steps", type=int, default=0)
+    p.add_argument("--group", action="append", choices=list(GROUPS),
+                   help="rerun only this bench group (repeatable), keeping the others' saved results")
     args = p.parse_args()
     if args.from_json:
         data = json.loads(args.from_json.read_text())
     else:
         RESULTS.parent.mkdir(parents=True, exist_ok=True)
-        data = measure(args.steps)
+        saved = json.loads(RESULTS.read_text()) if args.group and RESULTS.is_file() else None
+        data = measure(args.steps, args.group, saved)
         RESULTS.write_text(json.dumps(data, indent=2))
     if "groups" in data:
         scaling_chart(data, CHART)
