@@ -2,8 +2,8 @@
 
 Every setting soaks the same settled bed (seed 1, prepared once at the default step
 and loaded as an explicit bed, so the preparation is not part of what differs) for
-the study's 20 s; its S, M1 and M2 at t = 20 s and its mean vbar_p over the soak are
-compared with a reference run at 5 % of the Rayleigh time.  The noise floor is the
+the study's 20 s; its S, M1, M2 and bed height at t = 20 s and its mean vbar_p over the
+soak are compared with a reference run at 5 % of the Rayleigh time.  The noise floor is the
 spread between replicate beds (seeds 1-3, each its own preparation, default
 settings): a deviation below it is not a measurable error.  x is the soak's wall
 time, one process per run (single-threaded, fused engine), two at a time.
@@ -31,7 +31,11 @@ ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "cases" / "mixed_sr2.toml"
 RESULTS = ROOT / "benchmarks" / "results"
 WORK = ROOT / "runs" / "bed_accuracy"  # run folders and the saved beds
-INDICES = ("S", "M1", "M2", "vbar_p")
+INDICES = ("S", "M1", "M2", "vbar_p", "bed_height")
+# A deviation counts as an error when it exceeds this many replicate floors: the
+# difference of two runs that each scatter by the floor has a spread of sqrt(2) floors,
+# and 2 sqrt(2) floors is its two-sided 95 % bound.
+SIGNIFICANT = 2 * math.sqrt(2)
 DEFAULT_LABEL = "dt 0.2 T_R (default)"
 REFERENCE_LABEL = "dt 0.05 T_R (reference)"
 # The default with dt 0.1 % longer: how far two runs of practically the same setting on
@@ -101,7 +105,7 @@ def soak(bed: Path, overrides: list[str], out: Path) -> dict:
     result = {"failed": bool(failure), "message": failure[:300], "wall_s": meta.get("wall_time"),
               "steps": sim.step_count, "spheres": case.particle_count(), "t_end": float(rows[-1]["t"])}
     if not failure:
-        result.update({k: float(rows[-1][k]) for k in ("S", "M1", "M2")})
+        result.update({k: float(rows[-1][k]) for k in ("S", "M1", "M2", "bed_height")})
         vbar = np.array([float(r["vbar_p"]) for r in rows[1:]])
         result["vbar_p"] = float(np.nanmean(vbar))
     sim.close()
@@ -168,14 +172,15 @@ def deviations(data: dict) -> tuple[dict, dict, dict]:
         if r["failed"] or ref["failed"]:
             dev[label] = None
         else:
-            dev[label] = {k: abs(r[k] - ref[k]) for k in INDICES}
+            dev[label] = {k: abs(r[k] - ref[k]) for k in INDICES if k in r and k in ref}
     replicas = [runs[DEFAULT_LABEL]] + [runs[f"{DEFAULT_LABEL} seed {s}"] for s in FLOOR_SEEDS
                                         if f"{DEFAULT_LABEL} seed {s}" in runs]
-    values = {k: [r[k] for r in replicas if not r["failed"]] for k in INDICES}
+    values = {k: [r[k] for r in replicas if not r["failed"] and k in r] for k in INDICES}
     floor = {k: float(np.std(v, ddof=1)) if len(v) > 1 else math.nan for k, v in values.items()}
     same_bed = {k: math.nan for k in INDICES}
     if PERTURBED_LABEL in runs and not runs[PERTURBED_LABEL]["failed"]:
-        same_bed = {k: abs(runs[PERTURBED_LABEL][k] - runs[DEFAULT_LABEL][k]) for k in INDICES}
+        same_bed = {k: abs(runs[PERTURBED_LABEL][k] - runs[DEFAULT_LABEL][k]) if k in runs[DEFAULT_LABEL]
+                    else math.nan for k in INDICES}
     return dev, floor, same_bed
 
 
@@ -203,7 +208,8 @@ def chart(data: dict, path: Path) -> None:
     dev, floor, same_bed = deviations(data)
     runs = data["runs"]
     labels = [label for label in sweep_labels(data) if label != REFERENCE_LABEL]
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7.5))
+    fig, axes = plt.subplots(2, 3, figsize=(14, 7.5))
+    axes.flat[-1].axis("off")
     markers = {"increment spring (0.2)": "D", "dt follows T_R (0.2)": "^"}
     for ax, k in zip(axes.flat, INDICES):
         points = []
@@ -228,6 +234,8 @@ def chart(data: dict, path: Path) -> None:
             ax.loglog(d[0], d[1], "s", mfc="none", mec="black", ms=13, label="default (0.2 T_R)")
         if not math.isnan(floor[k]):
             ax.axhline(floor[k], color="grey", ls="--", label=f"replicate beds: 1 std ({len(FLOOR_SEEDS)} seeds)")
+            ax.axhline(SIGNIFICANT * floor[k], color="#D55E00", ls="-.", lw=0.8,
+                       label=f"significant: {SIGNIFICANT:.2f} std")
         if not math.isnan(same_bed[k]):
             ax.axhline(max(same_bed[k], 1e-7), color="#CC79A7", ls=":", label="same bed, dt + 0.1 % (chaos)")
         ax.set_title(f"{k}: |value - reference at 0.05 T_R|", fontsize=9)
@@ -276,18 +284,23 @@ def table(data: dict) -> str:
     return "\n".join(out)
 
 
-READING = """Reading. Each floor is estimated from few runs (five beds; one same-bed pair), so
-"within the noise" is a coarse test. Settings from 0.1 to 0.4 T_R all run, but the
-larger steps move M1 (and 0.4 T_R also S) beyond both floors, while 0.1 and 0.2 T_R and
-the increment spring stay inside them on all four indices: the default 0.2 T_R is the
-cheapest setting that the bed's indices cannot tell from the 0.05 T_R reference. It also
-keeps a 2.5x margin to the step at which this bed blows up (0.5 T_R, in its first half
-second) and is the step of the study's LIGGGHTS runs, so the two compare step for step.
-The time step that follows the Rayleigh time (`time.follow_rayleigh`) saves 25 % of the
-wall time but moves S by 1.7 floors: it stays opt-in. The increment spring costs ~13 %
-more here (one run each, two runs at a time) and changes nothing measurable in this bed,
-where radii grow slowly against a contact's lifetime: LIGGGHTS' history form stays the
-default, which keeps the cross-check with LIGGGHTS exact."""
+READING = """Reading. The floors come from few runs (five beds; one same-bed pair) and
+every deviation is one run against one reference run, both scattered by chaos, so a
+setting counts as inaccurate only when it deviates by more than 2 sqrt(2) floors (a
+two-sided 95 % bound: with 5 indices x 6 settings per sweep, one or two chance
+exceedances per sweep are expected). Two sweeps (the earlier one kept in
+benchmarks/results/bed_accuracy_sweep1.json; the engine between them changed only the
+order of floating-point sums) agree on what repeats: 0.3 and 0.4 T_R raise M1 beyond
+the bound in both (3.3 and 8.2; 5.0 and 7.5 floors), 0.5 T_R and above blow up in both,
+and the default 0.2 T_R and the increment spring stay inside it in both. 0.1 T_R crossed
+it once, marginally (M1 3.0, then 2.3 floors): read as chance. A step that follows the
+Rayleigh time (`time.follow_rayleigh`) is the cheapest setting on the four indices but
+makes the bed 3 % taller at 20 s, 7.6 floors of the bed height: it stays opt-in. So the
+default 0.2 T_R is the cheapest fixed step the bed cannot tell from the reference, keeps
+a 2.5x margin to the step at which this bed blows up, and is the step of the study's
+LIGGGHTS runs, so the two compare step for step. The increment spring changes nothing
+measurable in this bed, so LIGGGHTS' history form stays the default, which keeps the
+cross-check with LIGGGHTS exact."""
 
 
 def findings(data: dict) -> str:
@@ -297,31 +310,39 @@ def findings(data: dict) -> str:
     labels = [l for l in sweep_labels(data) if l != REFERENCE_LABEL]
     failed = [l for l in labels if runs[l]["failed"]]
     stable = [l for l in labels if not runs[l]["failed"]]
-    worst = max(((dev[l][k] / floor[k], l, k) for l in stable for k in INDICES if floor[k] > 0), default=None)
-    chaos = ", ".join(f"{k} {same_bed[k] / floor[k]:.2f}" for k in INDICES if floor[k] > 0)
-    fronts = {k: {p[2] for p in pareto([(runs[l]["wall_s"], dev[l][k], l) for l in stable])} for k in INDICES}
-    on_front = [k for k in INDICES if DEFAULT_LABEL in fronts[k]]
-    default, fastest = runs[DEFAULT_LABEL], min(stable, key=lambda l: runs[l]["wall_s"])
-    noise = {k: np.nanmax([floor[k], same_bed[k]]) for k in INDICES}
-    excess = {l: max(dev[l][k] / noise[k] for k in INDICES if noise[k] > 0) for l in stable}
-    within = sorted((l for l in stable if excess[l] <= 1), key=lambda l: runs[l]["wall_s"])
-    beyond = [f"{l} ({excess[l]:.1f}x)" for l in stable if excess[l] > 1]
+    ratio = {l: {k: dev[l][k] / floor[k] for k in dev[l] if floor[k] > 0} for l in stable}
+    errors = {l: [f"{k} {r:.1f}" for k, r in ratio[l].items() if r > SIGNIFICANT] for l in stable}
+    clean = sorted((l for l in stable if not errors[l]), key=lambda l: runs[l]["wall_s"])
+    chaos = ", ".join(f"{k} {same_bed[k] / floor[k]:.2f}" for k in INDICES if floor[k] > 0
+                      and not math.isnan(same_bed[k]))
+    measured = [k for k in INDICES if all(k in dev[l] for l in stable)]
+    fronts = {k: {p[2] for p in pareto([(runs[l]["wall_s"], dev[l][k], l) for l in stable])} for k in measured}
+    on_front = [k for k in measured if DEFAULT_LABEL in fronts[k]]
     lines = [
         f"- Stopped by the stability guard: {', '.join(failed) or 'none'}"
         + (f" ({'; '.join(runs[l]['message'].split(':')[0] for l in failed)})." if failed else "."),
-        f"- Largest deviation of a stable setting: {worst[0]:.1f} replicate floors ({worst[2]}, {worst[1]})."
-        if worst else "- No stable setting to compare.",
-        f"- Two runs of the default 0.1 % apart in dt, same bed, differ by (in replicate floors): {chaos}. "
-        "Where that is near 1, deviations of that size are chaos (granular flow amplifies round-off), "
-        "not time-step error: the bed indices cannot rank settings more finely than that.",
-        f"- Noise per index = the larger floor. Within it on all four indices: {', '.join(within) or 'none'}"
-        + (f"; the cheapest of these is {within[0]} ({runs[within[0]]['wall_s']:.1f} s)" if within else "")
-        + f". Beyond it on some index (largest deviation / noise): {', '.join(beyond) or 'none'}.",
-        f"- The default ({default['wall_s']:.1f} s) is on the Pareto front for {len(on_front)} of 4 indices "
-        f"({', '.join(on_front) or 'none'}); the fastest stable setting is {fastest} "
-        f"({runs[fastest]['wall_s']:.1f} s).",
+        "- Significant deviations (above {:.2f} replicate floors; in floors): ".format(SIGNIFICANT)
+        + ("; ".join(f"{l}: {', '.join(errors[l])}" for l in stable if errors[l]) or "none") + ".",
+        "- No significant deviation on any index, cheapest first: "
+        + (", ".join(f"{l} ({runs[l]['wall_s']:.1f} s)" for l in clean) or "none") + ".",
+        f"- The same bed soaked at a 0.1 % longer default step differs from the default by (in replicate "
+        f"floors) {chaos}: one sample of how far chaos alone moves a run (granular flow amplifies "
+        "round-off), for scale.",
+        f"- The default ({runs[DEFAULT_LABEL]['wall_s']:.1f} s) is on the Pareto front for {len(on_front)} of "
+        f"{len(measured)} indices ({', '.join(on_front) or 'none'}).",
     ]
     return "\n".join(lines)
+
+
+EARLIER = RESULTS / "bed_accuracy_sweep1.json"
+
+
+def earlier_sweep() -> str:
+    """The same findings for the earlier sweep kept in EARLIER, if any."""
+    if not EARLIER.is_file():
+        return ""
+    data = json.loads(EARLIER.read_text())
+    return f"The earlier sweep ({data.get('note', EARLIER.name)}), same criteria:\n\n{findings(data)}\n\n"
 
 
 def write_doc(data: dict, path: Path) -> None:
@@ -330,11 +351,11 @@ def write_doc(data: dict, path: Path) -> None:
         "Regenerate with `python benchmarks/bed_accuracy.py` (runs what is missing; `--from-json` redraws). "
         "Every setting soaks the same settled bed (seed 1) for 20 s; deviation = |index - index of the "
         "0.05 T_R reference| at t = 20 s (vbar_p: its mean over the soak). The floor is the standard "
-        "deviation of each index over three replicate beds (seeds 1-3, default settings): a deviation / floor "
+        "deviation of each index over five replicate beds (seeds 1-5, default settings): a deviation / floor "
         "below 1 is inside the bed-to-bed noise. Wall time: soak only, one thread, two runs at a time "
         f"on {data['machine']} (load {data['load_average']} at the end).\n\n"
         f"![speed against accuracy, SR 2 bed](../benchmarks/results/bed_accuracy.png)\n\n{table(data)}\n\n"
-        f"Findings (computed from the table):\n\n{findings(data)}\n\n{READING}\n")
+        f"Findings (computed from the table):\n\n{findings(data)}\n\n{earlier_sweep()}{READING}\n")
     print(f"wrote {path}")
 
 
