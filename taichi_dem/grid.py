@@ -221,7 +221,6 @@ class NeighbourGrid:
         seen = ti.Vector([-1] * 27)
         count = 0
         needed = 0
-        old_count = self.neighbour_count[i]
         visited = 0
         for dx, dy, dz in ti.ndrange((-1, 2), (-1, 2), (-1, 2)):
             cell = home + ti.Vector([dx, dy, dz])
@@ -243,14 +242,29 @@ class NeighbourGrid:
                     j = self.sorted_spheres[last - s]
                     if j <= i:
                         break
-                    reach = ri + self.state.radius[j] + skin
-                    if (self.state.x[j] - xi).norm_sqr() < reach * reach:
-                        needed += 1
-                        if count < self.capacity:
-                            self.new_neighbours[i, count] = j
-                            self.new_springs[i, count] = history.carried_spring(
-                                self.neighbours, self.springs, old_count, i, j)
-                            count += 1
+                    count, needed = self.consider(i, j, xi, ri, skin, count, needed, False)
+        self.finish_list(i, count, needed)
+
+    @ti.func
+    def consider(self, i, j, xi, ri, skin, count, needed, renumbered: ti.template()):
+        """List j for i if it is within reach plus skin (with the pair's spring from
+        the old lists); returns the new (listed, needed) counts."""
+        listed, wanted = count, needed
+        reach = ri + self.state.radius[j] + skin
+        if (self.state.x[j] - xi).norm_sqr() < reach * reach:
+            wanted += 1
+            if listed < self.capacity:
+                self.new_neighbours[i, listed] = j
+                if ti.static(renumbered):
+                    self.new_springs[i, listed] = self.carried_spring_renumbered(i, j)
+                else:
+                    self.new_springs[i, listed] = history.carried_spring(
+                        self.neighbours, self.springs, self.neighbour_count[i], i, j)
+                listed += 1
+        return listed, wanted
+
+    @ti.func
+    def finish_list(self, i, count, needed):
         self.new_count[i] = count
         if needed > self.capacity:
             ti.atomic_max(self.overflow_needed[None], needed)
@@ -318,16 +332,8 @@ class NeighbourGrid:
                     start = i + 1
                 end = self.bucket_start[centre + last_x] + self.bucket_size[centre + last_x]
                 for j in range(start, end):
-                    reach = ri + self.state.radius[j] + skin
-                    if (self.state.x[j] - xi).norm_sqr() < reach * reach:
-                        needed += 1
-                        if count < self.capacity:
-                            self.new_neighbours[i, count] = j
-                            self.new_springs[i, count] = self.carried_spring_renumbered(i, j)
-                            count += 1
-        self.new_count[i] = count
-        if needed > self.capacity:
-            ti.atomic_max(self.overflow_needed[None], needed)
+                    count, needed = self.consider(i, j, xi, ri, skin, count, needed, True)
+        self.finish_list(i, count, needed)
 
     @ti.func
     def commit_list(self, i):
