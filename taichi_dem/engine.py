@@ -338,6 +338,14 @@ class Engine:
         springs[flipped] *= -1.0
         return np.sort(ids, axis=1), springs
 
+    def forget_spheres(self) -> None:
+        """No active spheres, no lists, no springs: a bed is about to be made anew."""
+        self.state.active[None] = 0
+        self.grid.neighbour_count.fill(0)
+        self.grid.springs.fill(0.0)
+        self.grid.wall_springs.fill(0.0)
+        self.grid.skin_used[None] = 1e300
+
     def contacts(self, snapshot: dict | None = None) -> np.ndarray:
         """(M, 2) 0-based ids (rows of a snapshot) of the pairs that overlap now, from
         ``snapshot``'s positions and radii when given, else the device's."""

@@ -106,6 +106,7 @@ class NeighbourGrid:
             fields = [getattr(state, name) for name in state.PER_SPHERE]
             self.moves = [(f, _twin(alloc, f, n)) for f in fields]  # (field, its twin)
             self.moved_wall_springs = alloc.vector(3, ti.f64, (n, 6))
+            self.moved_bucket = alloc.field(ti.i32, n)
         self.x_at_build = alloc.vector(3, ti.f64, n)
         self.r_at_build = alloc.field(ti.f64, n)
         # Scalars: cell edge and skin of the current lists, skin used since the build,
@@ -279,6 +280,7 @@ class NeighbourGrid:
             twin[k] = field[old]
         for w in ti.static(range(6)):
             self.moved_wall_springs[k, w] = self.wall_springs[old, w]
+        self.moved_bucket[k] = self.sphere_bucket[old]
 
     @ti.func
     def place_moved(self, k, forward: ti.template()):
@@ -292,6 +294,7 @@ class NeighbourGrid:
             field[target] = twin[k]
         for w in ti.static(range(6)):
             self.wall_springs[target, w] = self.moved_wall_springs[k, w]
+        self.sphere_bucket[target] = self.moved_bucket[k]
 
     @ti.func
     def carried_spring_renumbered(self, i, j):
@@ -315,8 +318,8 @@ class NeighbourGrid:
         ri = self.state.radius[i]
         skin = self.skin[None]
         n = self.cells_per_axis[None]
-        home = self.cell_of(xi)
-        b = self.bucket_of(home)
+        b = self.sphere_bucket[i]  # the cell it was sorted into (not recomputed: the runs must bracket slot i)
+        home = ti.Vector([b % n[0], (b // n[0]) % n[1], b // (n[0] * n[1])])
         first_x = -1 if home[0] > 0 else 0
         last_x = 1 if home[0] + 1 < n[0] else 0
         count = 0
@@ -447,9 +450,10 @@ class NeighbourGrid:
         """numpy (M, 2) array of the listed pairs (i < j) and their springs (M, 3)."""
         import numpy as np
 
-        counts = self.neighbour_count.to_numpy()
-        nb = self.neighbours.to_numpy()
-        sp = self.springs.to_numpy()
+        active = self.state.active_count
+        counts = self.neighbour_count.to_numpy()[:active]
+        nb = self.neighbours.to_numpy()[:active]
+        sp = self.springs.to_numpy()[:active]
         mask = np.arange(self.capacity)[None, :] < counts[:, None]
         i = np.nonzero(mask)[0]
         return np.stack([i, nb[mask]], axis=1), sp[mask]

@@ -62,7 +62,7 @@ class Simulation:
         else:
             groups = ([list(range(len(case.species)))] if case.preparation.method == "mixed"
                       else [[case.species_index(name)] for name in case.preparation.order])
-            self.engine.state.active[None] = 0
+            self.engine.forget_spheres()
             for group in groups:
                 self._generate_group(group)
                 if frame_writer is not None:

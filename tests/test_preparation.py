@@ -58,3 +58,18 @@ def test_settling_that_cannot_finish_names_the_options():
     case = taichi_dem.load_case(generated_case(), overrides=["preparation.max_time=0.02", "preparation.min_time=0"])
     with pytest.raises(taichi_dem.UserError, match="preparation.max_time"):
         taichi_dem.Simulation(case).prepare()
+
+
+def test_preparing_again_starts_from_an_empty_bed():
+    # the second preparation must not inherit the first bed's lists or springs (slots
+    # beyond the new active count would otherwise still hold pairs)
+    sim = taichi_dem.Simulation(taichi_dem.load_case(generated_case(counts=(80, 24), method="layered")))
+    sim.prepare()
+    sim.prepare()
+    sim.step(20)
+    p = sim.particles()
+    pairs, springs = sim.engine.pairs()
+    assert len(p["id"]) == 104 and pairs.max() < 104 and len(pairs) > 0
+    contacts = sim.engine.contacts(p)
+    d = np.linalg.norm(p["x"][contacts[:, 0]] - p["x"][contacts[:, 1]], axis=1)
+    assert np.all(d < p["radius"][contacts[:, 0]] + p["radius"][contacts[:, 1]])

@@ -38,7 +38,7 @@ def argparse_suppress():
 def _steps_for(bed: str, steps: int) -> int:
     if steps:
         return steps
-    n = int(bed.split(":")[1]) if ":" in bed else 2247  # case files: study beds of a few thousand
+    n = 2247 if bed.endswith(".toml") or ":" not in bed else int(bed.split(":")[1])  # case files: study beds
     return max(50, min(5000, int(3e7 / n)))
 
 
