@@ -72,15 +72,8 @@ def prepare_bed(seed: int, path: Path) -> None:
     case = load_case(CASE, overrides=[f"seed={seed}"] + QUIET)
     sim = Simulation(case, threads=1)
     sim.prepare()
-    snap = sim.engine.state.snapshot()
-    names = [s.name for s in case.species]
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["x", "y", "z", "species", "vx", "vy", "vz", "wx", "wy", "wz"])
-        for k in range(len(snap["id"])):
-            w.writerow([*map(float.__repr__, snap["x"][k]), names[snap["species"][k]], *map(float.__repr__, snap["v"][k]),
-                        *map(float.__repr__, snap["omega"][k])])
+    sim.save_bed(path)
     sim.close()
 
 

@@ -135,16 +135,11 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
         side = 0.1 * math.sqrt(scale)
         overrides = [f"species.fine.count={round(1997 * scale)}", f"species.coarse.count={round(250 * scale)}",
                      f"box.upper=[{side}, {side}, 1.0]"] + overrides
-        bed_case = "sr2"
-    else:
-        bed_case = bed
-    if bed_case == "sr2":
-        case = load_case(SR2_CASE, overrides=[f"execution.mode={mode}", "output.renders=false", "output.plots=false"]
-                         + overrides)
-    elif bed.startswith("lattice:"):
+    if bed.startswith("lattice:"):
         case = load_case(lattice_case(int(bed.split(":")[1]), mode=mode), overrides=overrides)
-    elif bed.endswith(".toml"):
-        case = load_case(bed, overrides=[f"execution.mode={mode}", "output.renders=false", "output.plots=false"]
+    elif bed == "sr2" or bed.startswith("sr2:") or bed.endswith(".toml"):
+        path = bed if bed.endswith(".toml") else SR2_CASE
+        case = load_case(path, overrides=[f"execution.mode={mode}", "output.renders=false", "output.plots=false"]
                          + overrides)
     else:
         raise ValueError(f"unknown bed '{bed}': use sr2, sr2:N, lattice:N or a case file (.toml)")
@@ -164,9 +159,9 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
     # Phases on their own, on a copy of the state (they move spheres and springs).
     # (A dense grid's rebuild renumbers the spheres, so every per-sphere field and the
     # lists are saved and restored, not just the moving state.)
-    kept = [getattr(engine.state, name) for name in engine.state.PER_SPHERE] + [
-        engine.grid.neighbour_count, engine.grid.neighbours, engine.grid.springs, engine.grid.wall_springs,
-        engine.grid.x_at_build, engine.grid.r_at_build]
+    grid = engine.grid
+    kept = grid.carried_fields + [grid.neighbour_count, grid.neighbours, grid.springs, grid.x_at_build,
+                                  grid.r_at_build]
     saved = [(f, f.to_numpy()) for f in kept]
     timers = _phase_timers(engine)
     reps = 20  # few enough that the bed does not drift far from its state

@@ -431,6 +431,22 @@ def load_case(source, overrides: list[str] | dict | None = None) -> Case:
     return case
 
 
+PARTICLE_CSV_COLUMNS = ("x", "y", "z", "species", "vx", "vy", "vz", "wx", "wy", "wz")
+
+
+def write_particle_csv(path, snapshot: dict, species_names) -> None:
+    """Write spheres (a state snapshot) as a ``preparation.file`` CSV that
+    _read_particle_csv reads back exactly (floats at full precision)."""
+    import csv
+
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(PARTICLE_CSV_COLUMNS)
+        for x, s, v, omega in zip(snapshot["x"], snapshot["species"], snapshot["v"], snapshot["omega"]):
+            w.writerow([*(repr(float(c)) for c in x), species_names[int(s)], *(repr(float(c)) for c in v),
+                        *(repr(float(c)) for c in omega)])
+
+
 def _read_particle_csv(path: Path) -> list[dict]:
     """Explicit particles from CSV with header x,y,z[,vx,vy,vz][,wx,wy,wz],species."""
     import csv

@@ -299,8 +299,7 @@ class Engine:
         pair_springs = np.zeros((state.count, self.capacity, 3))
         neighbours[first, rank] = second
         pair_springs[first, rank] = springs
-        for f in [getattr(state, name) for name in state.PER_SPHERE] + [grid.x_at_build, grid.r_at_build,
-                                                                     grid.wall_springs]:
+        for f in grid.carried_fields + [grid.x_at_build, grid.r_at_build]:
             values = f.to_numpy()
             values[:n] = values[:n][order]
             f.from_numpy(values)
@@ -321,11 +320,8 @@ class Engine:
 
     def load(self, x, v, omega, radius, dry_radius, dry_mass, mass, species, active=None) -> None:
         self.state.load(x, v, omega, radius, dry_radius, dry_mass, mass, species)
+        self._forget_lists()
         self.state.active[None] = self.state.count if active is None else int(active)
-        self.grid.springs.fill(0.0)
-        self.grid.wall_springs.fill(0.0)
-        self.grid.neighbour_count.fill(0)
-        self.grid.skin_used[None] = 1e300
 
     def pairs(self) -> tuple[np.ndarray, np.ndarray]:
         """The listed pairs as (M, 2) 0-based ids (first < second) and each pair's
@@ -341,6 +337,10 @@ class Engine:
     def forget_spheres(self) -> None:
         """No active spheres, no lists, no springs: a bed is about to be made anew."""
         self.state.active[None] = 0
+        self._forget_lists()
+
+    def _forget_lists(self) -> None:
+        """Empty neighbour lists, zero springs, and a build due before the next step."""
         self.grid.neighbour_count.fill(0)
         self.grid.springs.fill(0.0)
         self.grid.wall_springs.fill(0.0)

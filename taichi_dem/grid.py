@@ -43,11 +43,21 @@ DENSE_CELLS_PER_SPHERE = 16  # a dense build prefix-sums every cell (about 1 ns 
 UPPER_ROWS = ((0, 0), (0, 1), (1, -1), (1, 0), (1, 1))
 
 
-def _twin(alloc, f, n: int):
-    """A field of f's element type over n spheres."""
+def _twin(alloc, f):
+    """A field of f's element type and shape."""
     if isinstance(f, ti.MatrixField):
-        return alloc.vector(f.n, f.dtype, n)
-    return alloc.field(f.dtype, n)
+        return alloc.vector(f.n, f.dtype, f.shape)
+    return alloc.field(f.dtype, f.shape)
+
+
+@ti.func
+def _copy_slot(dst: ti.template(), a, src: ti.template(), b):
+    """dst[a] = src[b] for a per-sphere field, whole rows for an (N, K) one."""
+    if ti.static(len(dst.shape) == 2):
+        for w in ti.static(range(dst.shape[1])):
+            dst[a, w] = src[b, w]
+    else:
+        dst[a] = src[b]
 
 
 def bucket_count_for(n: int) -> int:
@@ -99,14 +109,14 @@ class NeighbourGrid:
         self.new_neighbours = alloc.field(ti.i32, (n, capacity))
         self.new_springs = alloc.vector(3, ti.f64, (n, capacity))
         self.wall_springs = alloc.vector(3, ti.f64, (n, 6))
-        # Dense grids renumber the spheres in cell order at every build (below): the
-        # per-sphere fields go through these twins.
+        # Everything held per slot that a sphere keeps from build to build: what a
+        # renumbering moves (besides the lists and the skin bookkeeping below).
+        self.carried_fields = [getattr(state, name) for name in state.PER_SPHERE] + [self.wall_springs]
+        # Dense grids renumber the spheres in cell order at every build (below),
+        # through a twin of each carried field (and of the sphere's cell).
         self.renumbers = layout == "dense"
         if self.renumbers:
-            fields = [getattr(state, name) for name in state.PER_SPHERE]
-            self.moves = [(f, _twin(alloc, f, n)) for f in fields]  # (field, its twin)
-            self.moved_wall_springs = alloc.vector(3, ti.f64, (n, 6))
-            self.moved_bucket = alloc.field(ti.i32, n)
+            self.moves = [(f, _twin(alloc, f)) for f in self.carried_fields + [self.sphere_bucket]]
         self.x_at_build = alloc.vector(3, ti.f64, n)
         self.r_at_build = alloc.field(ti.f64, n)
         # Scalars: cell edge and skin of the current lists, skin used since the build,
@@ -277,10 +287,7 @@ class NeighbourGrid:
         old = self.sorted_spheres[k]
         for move in ti.static(self.moves):
             field, twin = ti.static(move)
-            twin[k] = field[old]
-        for w in ti.static(range(6)):
-            self.moved_wall_springs[k, w] = self.wall_springs[old, w]
-        self.moved_bucket[k] = self.sphere_bucket[old]
+            _copy_slot(twin, k, field, old)
 
     @ti.func
     def place_moved(self, k, forward: ti.template()):
@@ -291,10 +298,7 @@ class NeighbourGrid:
             target = self.sorted_spheres[k]
         for move in ti.static(self.moves):
             field, twin = ti.static(move)
-            field[target] = twin[k]
-        for w in ti.static(range(6)):
-            self.wall_springs[target, w] = self.moved_wall_springs[k, w]
-        self.sphere_bucket[target] = self.moved_bucket[k]
+            _copy_slot(field, target, twin, k)
 
     @ti.func
     def carried_spring_renumbered(self, i, j):

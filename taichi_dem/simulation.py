@@ -154,6 +154,15 @@ class Simulation:
         self.time += n * self.dt
         self.step_count += n
 
+    def save_bed(self, path) -> None:
+        """Write the spheres as they are now (positions, species, velocities, spins)
+        as a CSV that a case loads with ``preparation.method = "explicit"`` and
+        ``preparation.file``: a settled bed to soak again under other settings.
+        Radii are the species' dry radii on loading, so save a bed before soaking."""
+        from .config import write_particle_csv
+
+        write_particle_csv(path, self.engine.state.snapshot(), [s.name for s in self.case.species])
+
     def particles(self) -> dict:
         """numpy arrays keyed id, species, x, v, omega, radius, mass (and f)."""
         snap = self.engine.state.snapshot()

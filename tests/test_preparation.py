@@ -73,3 +73,16 @@ def test_preparing_again_starts_from_an_empty_bed():
     contacts = sim.engine.contacts(p)
     d = np.linalg.norm(p["x"][contacts[:, 0]] - p["x"][contacts[:, 1]], axis=1)
     assert np.all(d < p["radius"][contacts[:, 0]] + p["radius"][contacts[:, 1]])
+
+
+def test_a_saved_bed_loads_back_exactly(tmp_path):
+    case = taichi_dem.load_case(generated_case(counts=(40, 8)))
+    sim = taichi_dem.Simulation(case)
+    sim.prepare()
+    sim.save_bed(tmp_path / "bed.csv")
+    before = sim.particles()
+    again = taichi_dem.Simulation(taichi_dem.load_case(case.to_dict(), overrides=[
+        "preparation.method=explicit", f"preparation.file={tmp_path / 'bed.csv'}"]))
+    after = again.particles()
+    for key in ("species", "x", "v", "omega", "radius"):
+        np.testing.assert_array_equal(after[key], before[key])

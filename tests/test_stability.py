@@ -30,21 +30,15 @@ def test_above_the_boundary_an_impact_gains_energy():
 # same bed settled at the default step.
 @pytest.fixture(scope="module")
 def settled_sr2_bed(tmp_path_factory):
-    import csv
     from pathlib import Path
 
     case = taichi_dem.load_case(Path(__file__).parents[1] / "cases" / "mixed_sr2.toml",
                                 overrides=["output.vtk=false", "output.renders=false", "output.plots=false"])
     sim = taichi_dem.Simulation(case)
     sim.prepare()
-    snap = sim.engine.state.snapshot()
-    sim.close()
     path = tmp_path_factory.mktemp("bed") / "bed.csv"
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["x", "y", "z", "species", "vx", "vy", "vz"])
-        for x, s, v in zip(snap["x"], snap["species"], snap["v"]):
-            w.writerow([*map(float, x), case.species[s].name, *map(float, v)])
+    sim.save_bed(path)
+    sim.close()
     return path
 
 
