@@ -53,6 +53,9 @@ SETTINGS = [
     ("dt 0.7 T_R", ["time.rayleigh_fraction=0.7"]),
     ("dt follows T_R (0.2)", ["time.follow_rayleigh=true"]),
     ("increment spring (0.2)", ["contact.tangential=increment"]),
+    ("f32 (0.2)", ["execution.precision=f32"]),
+    ("f32 dt 0.4 T_R", ["execution.precision=f32", "time.rayleigh_fraction=0.4"]),
+    ("f32 dt 0.5 T_R", ["execution.precision=f32", "time.rayleigh_fraction=0.5"]),
     (PERTURBED_LABEL, ["time.rayleigh_fraction=0.2002"]),
 ]
 FLOOR_SEEDS = (1, 2, 3, 4, 5)
@@ -203,7 +206,7 @@ def chart(data: dict, path: Path) -> None:
     labels = [label for label in sweep_labels(data) if label != REFERENCE_LABEL]
     fig, axes = plt.subplots(2, 3, figsize=(14, 7.5))
     axes.flat[-1].axis("off")
-    markers = {"increment spring (0.2)": "D", "dt follows T_R (0.2)": "^"}
+    markers = {"increment spring (0.2)": "D", "dt follows T_R (0.2)": "^", "f32 (0.2)": "v", "f32 dt 0.4 T_R": "v"}
     for ax, k in zip(axes.flat, INDICES):
         points = []
         failed = [label for label in labels if runs[label]["failed"]]
@@ -327,15 +330,17 @@ def findings(data: dict) -> str:
     return "\n".join(lines)
 
 
-EARLIER = RESULTS / "bed_accuracy_sweep1.json"
+EARLIER = [RESULTS / "bed_accuracy_sweep1.json", RESULTS / "bed_accuracy_sweep2.json"]
 
 
 def earlier_sweep() -> str:
-    """The same findings for the earlier sweep kept in EARLIER, if any."""
-    if not EARLIER.is_file():
-        return ""
-    data = json.loads(EARLIER.read_text())
-    return f"The earlier sweep ({data.get('note', EARLIER.name)}), same criteria:\n\n{findings(data)}\n\n"
+    """The same findings for each earlier sweep kept in EARLIER."""
+    out = ""
+    for path in EARLIER:
+        if path.is_file():
+            data = json.loads(path.read_text())
+            out += f"The {data.get('note', path.name)}, same criteria:\n\n{findings(data)}\n\n"
+    return out
 
 
 def write_doc(data: dict, path: Path) -> None:

@@ -1,14 +1,17 @@
 """Stability map of the time step: a sphere (r = 2 mm, the study's SAP) hits a wall head
-on at speed v, for dt from 1 % to 300 % of its Rayleigh time T_R.  Prints, per dt,
-the rebound speed's error against the input restitution (e = 0.5), the peak overlap
-against the finest step's (damping makes it about 21 % below the elastic Hertz value),
-and whether the impact gained energy; writes a chart.
+on at speed v, for dt from 1 % to 300 % of its Rayleigh time T_R, in f64 and in f32
+(each precision in its own process).  Prints, per dt, the rebound speed's error against
+the input restitution (e = 0.5), the peak overlap against the finest step's (damping
+makes it about 21 % below the elastic Hertz value), and whether the impact gained
+energy; writes a chart.
 
-    python benchmarks/stability_map.py [--speeds 0.1 1.0] [--png benchmarks/results/stability_map.png]
+    python benchmarks/stability_map.py [--speeds 0.1 1.0] [--precision f64 --precision f32]
+    python benchmarks/stability_map.py --from-json     # redraw from the saved results
 """
 import argparse
 import json
 import math
+import subprocess
 import sys
 from pathlib import Path
 
@@ -21,7 +24,7 @@ FRACTIONS = [0.01, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0, 1.5, 2.0
 R = 2e-3
 
 
-def impact(fraction: float, speed: float) -> dict:
+def impact(fraction: float, speed: float, precision: str = "f64") -> dict:
     import taichi_dem
     from taichi_dem.config import Material, rayleigh_time
     from taichi_dem.contact.model import effective_youngs
@@ -40,6 +43,7 @@ def impact(fraction: float, speed: float) -> dict:
         "preparation": {"method": "explicit",
                         "particles": [{"species": "a", "x": [0, 0, -0.05 + 1.0001 * R], "v": [0, 0, -speed]}]},
         "time": {"step": dt, "allow_above_rayleigh": True},
+        "execution": {"precision": precision},
     }
     sim = taichi_dem.Simulation(taichi_dem.load_case(case))
     lowest = 1.0
@@ -48,17 +52,36 @@ def impact(fraction: float, speed: float) -> dict:
         lowest = min(lowest, float(sim.particles()["x"][0, 2]))
     v = float(sim.particles()["v"][0, 2])
     sim.close()
-    return {"speed": speed, "dt_over_rayleigh": fraction, "dt_over_contact_time": dt / duration,
+    return {"precision": precision, "speed": speed, "dt_over_rayleigh": fraction, "dt_over_contact_time": dt / duration,
             "rebound_error": v / (0.5 * speed) - 1.0, "peak_overlap": R - (lowest + 0.05),
             "energy_gain": v > speed, "finite": bool(np.isfinite(v))}
 
 
+def precision_of(row: dict) -> str:
+    return row.get("precision", "f64")  # rows saved before the precision sweep are f64
+
+
+def boundaries(rows: list[dict]) -> list[str]:
+    """Per precision and speed: the largest stable dt and the smallest that gains energy."""
+    out = []
+    for precision in sorted({precision_of(r) for r in rows}):
+        for speed in sorted({r["speed"] for r in rows}):
+            sel = sorted((r for r in rows if r["speed"] == speed and precision_of(r) == precision),
+                         key=lambda r: r["dt_over_rayleigh"])
+            gained = [r["dt_over_rayleigh"] for r in sel if r["energy_gain"] or not r["finite"]]
+            stable = [r["dt_over_rayleigh"] for r in sel if not gained or r["dt_over_rayleigh"] < gained[0]]
+            if stable and gained:
+                out.append(f"{precision}, {speed:g} m/s: stable to {stable[-1]:g} T_R, gains energy from {gained[0]:g} T_R")
+    return out
+
+
 def table(rows: list[dict]) -> str:
-    out = ["| v (m/s) | dt / T_R | dt / contact time | rebound error | peak overlap vs finest dt | energy gained |",
-           "|---|---|---|---|---|---|"]
+    out = ["| precision | v (m/s) | dt / T_R | dt / contact time | rebound error | peak overlap vs finest dt "
+           "| energy gained |", "|---|---|---|---|---|---|---|"]
     for r in rows:
-        finest = min((q for q in rows if q["speed"] == r["speed"]), key=lambda q: q["dt_over_rayleigh"])
-        out.append(f"| {r['speed']:g} | {r['dt_over_rayleigh']:g} | {r['dt_over_contact_time']:.3f} | "
+        finest = min((q for q in rows if q["speed"] == r["speed"] and precision_of(q) == precision_of(r)),
+                     key=lambda q: q["dt_over_rayleigh"])
+        out.append(f"| {precision_of(r)} | {r['speed']:g} | {r['dt_over_rayleigh']:g} | {r['dt_over_contact_time']:.3f} | "
                    f"{100 * r['rebound_error']:+.2f} % | {100 * (r['peak_overlap'] / finest['peak_overlap'] - 1):+.2f} % | "
                    f"{'yes' if r['energy_gain'] else 'no'} |")
     return "\n".join(out)
@@ -76,6 +99,7 @@ def pareto_chart(rows: list[dict], path: Path) -> None:
 
     tr = rayleigh_time(R, Material(**SAP))
     fig, ax = plt.subplots(figsize=(6, 4))
+    rows = [r for r in rows if precision_of(r) == "f64"]  # f32 changes the cost of a step, not their number
     for speed, colour in zip(sorted({r["speed"] for r in rows}), ("#0072B2", "#E69F00", "#009E73")):
         sel = sorted((r for r in rows if r["speed"] == speed and not r["energy_gain"]),
                      key=lambda r: r["dt_over_rayleigh"], reverse=True)  # cheapest first
@@ -107,18 +131,29 @@ def main() -> int:
     p.add_argument("--speeds", type=float, nargs="+", default=[0.1, 1.0])
     p.add_argument("--png", type=Path, default=ROOT / "benchmarks" / "results" / "stability_map.png")
     p.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "stability_map.json")
+    p.add_argument("--precision", action="append", choices=["f64", "f32"],
+                   help="precision to sweep (repeatable; default f64 and f32, each in its own process)")
     p.add_argument("--from-json", action="store_true", help="redraw from the saved JSON instead of measuring")
+    p.add_argument("--single", help=argparse.SUPPRESS)  # one precision in this process: print its rows
     args = p.parse_args()
     from taichi_dem.runtime import ensure_taichi
 
-    ensure_taichi("cpu")
+    if args.single:
+        ensure_taichi("cpu", precision=args.single)
+        print(json.dumps([impact(fraction, speed, args.single) for speed in args.speeds for fraction in FRACTIONS]))
+        return 0
     if args.from_json:
         rows = json.loads(args.json.read_text())
     else:
-        rows = [impact(fraction, speed) for speed in args.speeds for fraction in FRACTIONS]
+        rows = []
+        for precision in args.precision or ["f64", "f32"]:  # Taichi fixes the precision per process
+            cmd = [sys.executable, __file__, "--single", precision, "--speeds", *map(str, args.speeds)]
+            done = subprocess.run(cmd, capture_output=True, text=True, check=True)
+            rows += json.loads(done.stdout.strip().splitlines()[-1])
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(rows, indent=2))
     print(table(rows))
+    print("\n".join(boundaries(rows)))
     pareto_chart(rows, args.png.with_name("speed_accuracy_impact.png"))
     import matplotlib
 
@@ -126,10 +161,14 @@ def main() -> int:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for speed in args.speeds:
-        sel = [r for r in rows if r["speed"] == speed]
-        ax.loglog([r["dt_over_rayleigh"] for r in sel], [max(abs(r["rebound_error"]), 1e-5) for r in sel], "o-",
-                  label=f"wall impact at {speed:g} m/s")
+    styles = {"f64": ("o-", 1.0), "f32": ("x--", 0.8)}
+    for precision in sorted({precision_of(r) for r in rows}):
+        marker, alpha = styles[precision]
+        for speed, colour in zip(sorted({r["speed"] for r in rows}), ("#0072B2", "#E69F00", "#009E73")):
+            sel = sorted((r for r in rows if r["speed"] == speed and precision_of(r) == precision),
+                         key=lambda r: r["dt_over_rayleigh"])
+            ax.loglog([r["dt_over_rayleigh"] for r in sel], [max(abs(r["rebound_error"]), 1e-5) for r in sel],
+                      marker, color=colour, alpha=alpha, label=f"wall impact at {speed:g} m/s, {precision}")
     ax.axvline(0.2, color="grey", ls="--", label="default dt = 0.2 T_R")
     ax.set_xlabel("time step / Rayleigh time of the sphere (-)")
     ax.set_ylabel("|rebound speed / (e v) - 1| (-)")

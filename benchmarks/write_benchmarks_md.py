@@ -35,19 +35,22 @@ drift and growth; each as a share of the three timed alone, and their sum over t
 """
 
 
-# Bench groups: (beds, threads).  scaling: cost per particle-step against N on the
-# study's mixture; size_ratio: the study's mixed beds, SR 1.5-4; million: a 1M-sphere
-# lattice beside a 100k one (lattices build in seconds; settling 1M random spheres
-# would take an hour here).
+# Bench groups: (beds, threads, precisions).  scaling: cost per particle-step against
+# N on the study's mixture; size_ratio: the study's mixed beds, SR 1.5-4; million: a
+# 1M-sphere lattice beside a 100k one (lattices build in seconds; settling 1M random
+# spheres would take an hour here); precision: f64 against f32, each bed's two runs
+# back to back.
 GROUPS = {
-    "scaling": (["sr2", "sr2:10000", "sr2:100000"], [1, 2]),
-    "size_ratio": ([f"cases/mixed_sr{r}.toml" for r in ("1.5", "2", "2.5", "3", "3.5", "4")], [1]),
-    "million": (["lattice:100000", "lattice:1000000"], [2]),
+    "scaling": (["sr2", "sr2:10000", "sr2:100000"], [1, 2], ["f64"]),
+    "size_ratio": ([f"cases/mixed_sr{r}.toml" for r in ("1.5", "2", "2.5", "3", "3.5", "4")], [1], ["f64"]),
+    "million": (["lattice:100000", "lattice:1000000"], [2], ["f64"]),
+    "precision": (["sr2", "sr2:100000", "lattice:1000000"], [2], ["f64", "f32"]),
 }
 GROUP_TITLES = {
     "scaling": "Against bed size (the SR 2 mixture scaled to N spheres)",
     "size_ratio": "Against size ratio (the study's mixed beds, as their runs prepare them)",
     "million": "A million spheres (simple cubic lattice of 2 mm spheres, compressing under gravity)",
+    "precision": "f64 against f32 (each bed's two runs back to back; accuracy: docs/stability.md, bed chart)",
 }
 
 
@@ -109,12 +112,13 @@ def measure(steps: int, only: list[str] | None = None, saved: dict | None = None
     just those, keeping the others from ``saved``."""
     load = os.getloadavg()[0]
     groups, machine = dict((saved or {}).get("groups", {})), (saved or {}).get("machine", "")
-    for name, (beds, threads) in GROUPS.items():
+    for name, (beds, threads, precisions) in GROUPS.items():
         if only and name not in only:
             continue
         part = RESULTS.with_name(f"engine_{name}.json")
         cmd = [sys.executable, "-m", "taichi_dem.cli", "bench", "--json", str(part)]
         cmd += [f"--bed={b}" for b in beds] + [f"--threads={t}" for t in threads]
+        cmd += [f"--precision={p}" for p in precisions]
         if steps:
             cmd += ["--steps", str(steps)]
         subprocess.run(cmd, check=True, cwd=ROOT)

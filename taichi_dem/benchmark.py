@@ -61,7 +61,7 @@ def _phase_timers(engine):
     state, grid = engine.state, engine.grid
 
     @ti.kernel
-    def serial_integration(n: ti.i32, dt: ti.f64):
+    def serial_integration(n: ti.i32, dt: float):
         ti.loop_config(serialize=True)
         for _ in range(n):
             engine.swelling.update(1.0)
@@ -72,7 +72,7 @@ def _phase_timers(engine):
                 integrator.half_kick(state, i, dt)
 
     @ti.kernel
-    def serial_forces(n: ti.i32, dt: ti.f64):
+    def serial_forces(n: ti.i32, dt: float):
         ti.loop_config(serialize=True)
         for _ in range(n):
             for i in range(state.active[None]):
@@ -87,7 +87,7 @@ def _phase_timers(engine):
             grid.rebuild_serial()
 
     @ti.kernel
-    def parallel_integration(dt: ti.f64):
+    def parallel_integration(dt: float):
         engine.swelling.update(1.0)
         for i in range(state.active[None]):
             integrator.half_kick(state, i, dt)
@@ -186,6 +186,7 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
     phases = detection + forces + integration
     return {
         "bed": bed, "overrides": overrides, "spheres": n, "mode": engine.mode, "grid": engine.grid_layout, "arch": arch,
+        "precision": case.execution.precision,
         "threads": threads, "steps": steps, "dt": sim.dt, "wall_s": total,
         "us_per_step": total / steps * 1e6, "particle_steps_per_s": n * steps / total,
         "ns_per_particle_step": total / (n * steps) * 1e9,
@@ -200,15 +201,16 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
 
 
 def format_row(r: dict) -> str:
-    return (f"| {r['bed']} | {r['spheres']} | {r['mode']} | {r['threads'] or 'all'} | {r['steps']} | "
+    return (f"| {r['bed']} | {r['spheres']} | {r['mode']} | {r['threads'] or 'all'} | {r.get('precision', 'f64')} | "
+            f"{r['steps']} | "
             f"{r['us_per_step']:.0f} | {r['particle_steps_per_s']:.3g} | {r['ns_per_particle_step']:.0f} | "
             f"{r['rebuilds']} | {100 * r['share_detection']:.0f}% | {100 * r['share_forces']:.0f}% | "
             f"{100 * r['share_integration']:.0f}% | {r['phase_time_over_step']:.2f} |")
 
 
-TABLE_HEADER = ("| bed | spheres | mode | threads | steps | us/step | particle-steps/s | ns/particle-step | "
-                "rebuilds | detection | forces | integration | phases alone / step |\n"
-                "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+TABLE_HEADER = ("| bed | spheres | mode | threads | precision | steps | us/step | particle-steps/s | "
+                "ns/particle-step | rebuilds | detection | forces | integration | phases alone / step |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main_single(args) -> int:

@@ -164,6 +164,9 @@ class ExecutionSettings:
     spatial_sort: str = field(default="auto", metadata={"choices": ("auto", "on", "off")})
     sort_above: int = field(default=10000, metadata={"check": _check(_positive, "a sphere count > 0")})
     sort_interval: int = field(default=1000, metadata={"check": _check(_positive, "a step count > 0")})
+    # Floating-point precision of the fields and kernels: f64, or f32 (half the memory;
+    # a process runs one precision, so a case with f32 needs its own process).
+    precision: str = field(default="f64", metadata={"choices": ("f64", "f32")})
 
 
 @dataclass(frozen=True)

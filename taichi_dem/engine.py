@@ -153,7 +153,7 @@ class Engine:
 
     # ------------------------------------------------------------ fused kernels
     @ti.kernel
-    def advance_fused(self, steps: ti.i32, soak_start: ti.f64, dt: ti.f64, swelling_on: ti.i32):
+    def advance_fused(self, steps: ti.i32, soak_start: float, dt: float, swelling_on: ti.i32):
         """Up to ``steps`` steps in one launch, on one thread.  Stops early (before
         touching state) if a neighbour list would overflow; counts steps done."""
         ti.loop_config(serialize=True)
@@ -188,23 +188,23 @@ class Engine:
 
     # ------------------------------------------------------------ parallel kernels
     @ti.kernel
-    def begin_steps(self, soak_time: ti.f64, dt: ti.f64, swelling_on: ti.i32):
+    def begin_steps(self, soak_time: float, dt: float, swelling_on: ti.i32):
         self.grow_species(soak_time, swelling_on)
         for i in range(self.state.active[None]):
             self.begin_step(i, dt, swelling_on)
 
     @ti.kernel
-    def reset_all_loads(self, dt: ti.f64):
+    def reset_all_loads(self, dt: float):
         for i in range(self.state.active[None]):
             self.reset_loads(i, dt)
 
     @ti.kernel
-    def accumulate_contact_forces(self, dt: ti.f64):
+    def accumulate_contact_forces(self, dt: float):
         for i in range(self.state.active[None]):
             self.accumulate_pair_forces(i, dt)
 
     @ti.kernel
-    def finish_steps(self, dt: ti.f64):
+    def finish_steps(self, dt: float):
         for i in range(self.state.active[None]):
             integrator.half_kick(self.state, i, dt)
 
@@ -296,7 +296,7 @@ class Engine:
             raise self._capacity_error(int(counts.max()))
         rank = np.arange(len(first)) - (np.cumsum(counts) - counts)[first]
         neighbours = np.zeros((state.count, self.capacity), dtype=np.int32)
-        pair_springs = np.zeros((state.count, self.capacity, 3))
+        pair_springs = np.zeros((state.count, self.capacity, 3), dtype=springs.dtype)
         neighbours[first, rank] = second
         pair_springs[first, rank] = springs
         for f in grid.carried_fields + [grid.x_at_build, grid.r_at_build]:

@@ -103,12 +103,12 @@ class NeighbourGrid:
         self.sorted_spheres = alloc.field(ti.i32, n)
         self.neighbour_count = alloc.field(ti.i32, n)
         self.neighbours = ti.field(ti.i32)
-        self.springs = ti.Vector.field(3, ti.f64)
+        self.springs = ti.Vector.field(3, float)
         alloc.place((n, capacity), self.neighbours, self.springs)  # a pair's index and spring together
         self.new_count = alloc.field(ti.i32, n)
         self.new_neighbours = alloc.field(ti.i32, (n, capacity))
-        self.new_springs = alloc.vector(3, ti.f64, (n, capacity))
-        self.wall_springs = alloc.vector(3, ti.f64, (n, 6))
+        self.new_springs = alloc.vector(3, float, (n, capacity))
+        self.wall_springs = alloc.vector(3, float, (n, 6))
         # Everything held per slot that a sphere keeps from build to build: what a
         # renumbering moves (besides the lists and the skin bookkeeping below).
         self.carried_fields = [getattr(state, name) for name in state.PER_SPHERE] + [self.wall_springs]
@@ -117,13 +117,13 @@ class NeighbourGrid:
         self.renumbers = layout == "dense"
         if self.renumbers:
             self.moves = [(f, _twin(alloc, f)) for f in self.carried_fields + [self.sphere_bucket]]
-        self.x_at_build = alloc.vector(3, ti.f64, n)
-        self.r_at_build = alloc.field(ti.f64, n)
+        self.x_at_build = alloc.vector(3, float, n)
+        self.r_at_build = alloc.field(float, n)
         # Scalars: cell edge and skin of the current lists, skin used since the build,
         # the largest list length needed when over capacity (0 = fine), rebuild count.
-        self.cell_size = alloc.field(ti.f64, ())
-        self.skin = alloc.field(ti.f64, ())
-        self.skin_used = alloc.field(ti.f64, ())
+        self.cell_size = alloc.field(float, ())
+        self.skin = alloc.field(float, ())
+        self.skin_used = alloc.field(float, ())
         self.overflow_needed = alloc.field(ti.i32, ())
         self.rebuild_count = alloc.field(ti.i32, ())
 

@@ -8,32 +8,47 @@ from __future__ import annotations
 
 import os
 
-_state = {"arch": None}
+import numpy as np
+
+_state = {"arch": None, "precision": None}
 
 ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal")
+# Floating-point precision of every real-valued field and kernel argument: the
+# Taichi modules declare them as ``float``, which Taichi maps to ``default_fp``.
+PRECISIONS = ("f64", "f32")
 
 
-def ensure_taichi(arch: str = "cpu", debug: bool = False, threads: int | None = None) -> str:
+def ensure_taichi(arch: str = "cpu", debug: bool = False, threads: int | None = None,
+                  precision: str = "f64") -> str:
     """Initialise Taichi once (f64 by default) and return the arch name in use.
 
-    A second call with another arch is an error: Taichi cannot switch arch inside a
-    process without losing every field already allocated.
+    A second call with another arch or precision is an error: Taichi cannot switch
+    either inside a process without losing every field already allocated.
     """
     import taichi as ti
 
     if _state["arch"] is not None:
-        if arch != _state["arch"]:
-            raise RuntimeError(
-                f"Taichi already runs on arch '{_state['arch']}' in this process; "
-                f"cannot switch to '{arch}'. Start a new process for another arch."
-            )
+        for name, wanted in (("arch", arch), ("precision", precision)):
+            if wanted != _state[name]:
+                raise RuntimeError(
+                    f"Taichi already runs with {name} '{_state[name]}' in this process; "
+                    f"cannot switch to '{wanted}'. Start a new process for another {name}."
+                )
         return _state["arch"]
     if arch not in ARCHES:
         raise ValueError(f"arch must be one of {', '.join(ARCHES)}, got '{arch}'")
-    kwargs = dict(default_fp=ti.f64, default_ip=ti.i32, debug=debug,
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got '{precision}'")
+    kwargs = dict(default_fp=getattr(ti, precision), default_ip=ti.i32, debug=debug,
                   log_level=os.environ.get("TAICHI_DEM_LOG", "warn"))
     if threads is not None and arch == "cpu":
         kwargs["cpu_max_num_threads"] = int(threads)
     ti.init(arch=getattr(ti, arch), **kwargs)
     _state["arch"] = arch
+    _state["precision"] = precision
     return arch
+
+
+def host_real():
+    """The numpy dtype of the fields' reals (float32 in an f32 process)."""
+    return np.float32 if _state["precision"] == "f32" else np.float64

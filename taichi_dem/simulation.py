@@ -32,10 +32,10 @@ class Simulation:
     """A case on Taichi.  ``arch`` is "cpu" (default) or a GPU arch ("gpu", "cuda")."""
 
     def __init__(self, case, arch: str = "cpu", debug: bool = False, threads: int | None = None):
-        self.arch = ensure_taichi(arch, debug=debug, threads=threads)
+        self.case: Case = case if isinstance(case, Case) else load_case(case)
+        self.arch = ensure_taichi(arch, debug=debug, threads=threads, precision=self.case.execution.precision)
         from .engine import Engine  # Taichi modules load after ti.init
 
-        self.case: Case = case if isinstance(case, Case) else load_case(case)
         self.engine = Engine(self.case, self.case.particle_count(), arch=self.arch, threads=threads)
         self.dt = self.case.time_step()
         self.time = 0.0  # soaking time (s)
@@ -189,6 +189,7 @@ class Simulation:
             "analysis": {"fine": case.species[by_size[0]].name, "coarse": case.species[by_size[-1]].name,
                          "cell_size": case.final_radius_max()},
             "time": {"dt": self.dt, "end": case.time.soak, "output_interval": case.time.output_interval},
+            "engine": {"arch": self.arch, "mode": self.engine.mode, "precision": case.execution.precision},
             "frames": frames,
         }
 

@@ -4,6 +4,7 @@ import numpy as np
 import taichi as ti
 
 from .integrator import sphere_inertia, sphere_inertia_host
+from .runtime import host_real
 
 
 @ti.data_oriented
@@ -12,7 +13,7 @@ class ParticleState:
     torque, radius, dry radius (before soaking), dry mass, mass, moment of inertia,
     species.  SI units throughout."""
 
-    def __init__(self, count: int, alloc, dtype=ti.f64):
+    def __init__(self, count: int, alloc, dtype=float):
         if count <= 0:
             raise ValueError("a state needs at least one particle")
         self.count = count
@@ -40,14 +41,15 @@ class ParticleState:
         self.active[None] = self.count
 
     def load(self, x, v, omega, radius, dry_radius, dry_mass, mass, species):
-        self.x.from_numpy(np.asarray(x, dtype=np.float64))
-        self.v.from_numpy(np.asarray(v, dtype=np.float64))
-        self.omega.from_numpy(np.asarray(omega, dtype=np.float64))
-        self.radius.from_numpy(np.asarray(radius, dtype=np.float64))
-        self.dry_radius.from_numpy(np.asarray(dry_radius, dtype=np.float64))
-        self.dry_mass.from_numpy(np.asarray(dry_mass, dtype=np.float64))
-        self.mass.from_numpy(np.asarray(mass, dtype=np.float64))
-        self.inertia.from_numpy(sphere_inertia_host(np.asarray(mass, float), np.asarray(radius, float)))
+        real = host_real()
+        self.x.from_numpy(np.asarray(x, dtype=real))
+        self.v.from_numpy(np.asarray(v, dtype=real))
+        self.omega.from_numpy(np.asarray(omega, dtype=real))
+        self.radius.from_numpy(np.asarray(radius, dtype=real))
+        self.dry_radius.from_numpy(np.asarray(dry_radius, dtype=real))
+        self.dry_mass.from_numpy(np.asarray(dry_mass, dtype=real))
+        self.mass.from_numpy(np.asarray(mass, dtype=real))
+        self.inertia.from_numpy(sphere_inertia_host(np.asarray(mass, float), np.asarray(radius, float)).astype(real))
         self.species.from_numpy(np.asarray(species, dtype=np.int32))
         self.ident.from_numpy(np.arange(self.count, dtype=np.int32))
         self.force.fill(0.0)
@@ -77,9 +79,10 @@ class ParticleState:
         n = len(radius)
         if start + n > self.count:
             raise ValueError(f"state holds {self.count} spheres; cannot add {n} to {start}")
-        self._write_range(start, np.ascontiguousarray(x, dtype=np.float64),
-                          np.ascontiguousarray(radius, dtype=np.float64),
-                          np.ascontiguousarray(mass, dtype=np.float64),
+        real = host_real()
+        self._write_range(start, np.ascontiguousarray(x, dtype=real),
+                          np.ascontiguousarray(radius, dtype=real),
+                          np.ascontiguousarray(mass, dtype=real),
                           np.ascontiguousarray(species, dtype=np.int32))
         self.active[None] = start + n
 
@@ -97,7 +100,8 @@ class ParticleState:
 
     def snapshot(self) -> dict:
         """numpy copies of the active spheres in id order: id (1-based), species, x, v,
-        omega, f, radius, mass, dry_radius, dry_mass."""
+        omega, f, radius, mass, dry_radius, dry_mass; reals as float64 whatever the
+        fields' precision, so that writers and analysis see one type."""
         n = self.active_count
         fields = {"species": self.species, "x": self.x, "v": self.v, "omega": self.omega,
                   "f": self.force, "radius": self.radius, "mass": self.mass,
@@ -107,4 +111,7 @@ class ParticleState:
         slot_of[ids] = np.arange(n)
         out = {"id": np.arange(1, n + 1, dtype=np.int64)}
         out.update({name: f.to_numpy()[:n][slot_of] for name, f in fields.items()})
+        for name in out:
+            if out[name].dtype == np.float32:
+                out[name] = out[name].astype(np.float64)
         return out

@@ -44,11 +44,11 @@ class SwellingLaw:
         n = len(case.species)
         self.case = case
         self.law = alloc.field(ti.i32, n)
-        self.rate = alloc.field(ti.f64, n)
-        self.cube_minus_one = alloc.field(ti.f64, n)
+        self.rate = alloc.field(float, n)
+        self.cube_minus_one = alloc.field(float, n)
         self.mass_rule = alloc.field(ti.i32, n)
-        self.volume_factor = alloc.field(ti.f64, n)  # V/V0 and r/r0 at the current step
-        self.radius_factor = alloc.field(ti.f64, n)
+        self.volume_factor = alloc.field(float, n)  # V/V0 and r/r0 at the current step
+        self.radius_factor = alloc.field(float, n)
         self.active = any(s.swelling.law != "none" for s in case.species)
 
     def initialise(self) -> None:

@@ -21,6 +21,9 @@ def register(subparsers) -> None:
     p.add_argument("--steps", type=int, default=0, help="steps per bed (default: about 3e7 particle-steps)")
     p.add_argument("--mode", default="auto", choices=["auto", "fused", "parallel"])
     p.add_argument("--threads", type=int, action="append", help="CPU threads (repeatable, default 1 and 2)")
+    p.add_argument("--precision", action="append", choices=["f64", "f32"],
+                   help="floating-point precision (repeatable, default f64); each bed runs every "
+                        "precision back to back, so their ratio is measured in one run")
     p.add_argument("--arch", default="cpu")
     p.add_argument("--json", metavar="FILE", help="write the results as JSON")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -68,19 +71,25 @@ def bench_command(args) -> int:
     results = []
     print(f"machine: {machine()}")
     print(TABLE_HEADER)
+    precisions = args.precision or ["f64"]
     for bed in beds:
         for t in threads:
-            cmd = [sys.executable, "-m", "taichi_dem.cli", "bench", "--single", "--bed", bed, "--steps",
-                   str(_steps_for(bed, args.steps)), "--mode", args.mode, "--arch", args.arch, "--threads", str(t)]
-            cmd += [f"--set={o}" for o in args.overrides]
-            done = subprocess.run(cmd, capture_output=True, text=True)
-            if done.returncode != 0:
-                print(f"| {bed} | failed: {done.stderr.strip().splitlines()[-1] if done.stderr else done.returncode} |")
-                continue
-            result = json.loads(done.stdout.strip().splitlines()[-1])
-            result["threads"] = t
-            results.append(result)
-            print(format_row(result), flush=True)
+            for precision in precisions:
+                cmd = [sys.executable, "-m", "taichi_dem.cli", "bench", "--single", "--bed", bed, "--steps",
+                       str(_steps_for(bed, args.steps)), "--mode", args.mode, "--arch", args.arch,
+                       "--threads", str(t)]
+                cmd += [f"--set={o}" for o in args.overrides]
+                if args.precision:
+                    cmd.append(f"--set=execution.precision={precision}")
+                done = subprocess.run(cmd, capture_output=True, text=True)
+                if done.returncode != 0:
+                    why = done.stderr.strip().splitlines()[-1] if done.stderr else done.returncode
+                    print(f"| {bed} | failed: {why} |")
+                    continue
+                result = json.loads(done.stdout.strip().splitlines()[-1])
+                result["threads"] = t
+                results.append(result)
+                print(format_row(result), flush=True)
     if args.json:
         Path(args.json).write_text(json.dumps({"machine": machine(), "results": results}, indent=2))
     return 0

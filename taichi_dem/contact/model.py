@@ -11,6 +11,7 @@ import numpy as np
 import taichi as ti
 
 from ..config import Case, Material
+from ..runtime import host_real
 from . import damping, geometry, normal, tangential
 
 
@@ -62,11 +63,11 @@ class ContactModel:
         self.clip_normal = case.contact.clip_normal_force
         self._tables = parameter_tables(case)
         for name, values in self._tables.items():
-            setattr(self, name, alloc.field(ti.f64, values.shape))
+            setattr(self, name, alloc.field(float, values.shape))
 
     def initialise(self) -> None:
         for name, values in self._tables.items():
-            getattr(self, name).from_numpy(values)
+            getattr(self, name).from_numpy(values.astype(host_real()))
 
     @ti.func
     def force(self, overlap, normal_dir, relative_velocity, omega_i, omega_j, radius_i, radius_j,
