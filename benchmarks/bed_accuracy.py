@@ -180,6 +180,19 @@ def deviations(data: dict) -> tuple[dict, dict, dict]:
     return dev, floor, same_bed
 
 
+def cost(data: dict, label: str) -> float:
+    """Wall time charted for a setting: its run's, except the default's, which is the
+    median over its runs on the replicate beds (same setting, same step count): the
+    machine drifts 10-30 % over minutes, and one sample of the default decided its
+    place on the fronts."""
+    runs = data["runs"]
+    if label != DEFAULT_LABEL:
+        return runs[label]["wall_s"]
+    same = [runs[DEFAULT_LABEL]] + [runs[f"{DEFAULT_LABEL} seed {s}"] for s in FLOOR_SEEDS
+                                    if f"{DEFAULT_LABEL} seed {s}" in runs]
+    return float(np.median([r["wall_s"] for r in same if not r["failed"]]))
+
+
 def sweep_labels(data: dict) -> list[str]:
     """The settings charted (the perturbed default is a floor, not a setting)."""
     return [label for label, _ in SETTINGS if label in data["runs"] and label != PERTURBED_LABEL]
@@ -218,9 +231,10 @@ def chart(data: dict, path: Path) -> None:
             if r["failed"]:
                 continue
             e = max(dev[label][k], 1e-7)
-            points.append((r["wall_s"], e, label))
-            ax.loglog(r["wall_s"], e, markers.get(label, "o"), color="#0072B2", alpha=0.8)
-            ax.annotate(label.replace(" (default)", ""), (r["wall_s"], e), fontsize=6, xytext=(3, 3),
+            c = cost(data, label)
+            points.append((c, e, label))
+            ax.loglog(c, e, markers.get(label, "o"), color="#0072B2", alpha=0.8)
+            ax.annotate(label.replace(" (default)", ""), (c, e), fontsize=6, xytext=(3, 3),
                         textcoords="offset points")
         front = pareto(points)
         if front:
@@ -254,7 +268,7 @@ def table(data: dict) -> str:
     out = [head, "|" + "---|" * (5 + 2 * len(INDICES))]
     fronts = {}
     for k in INDICES:
-        pts = [(runs[l]["wall_s"], dev[l][k], l) for l in sweep_labels(data) if dev.get(l) is not None
+        pts = [(cost(data, l), dev[l][k], l) for l in sweep_labels(data) if dev.get(l) is not None
                and l != REFERENCE_LABEL]
         fronts[k] = {p[2] for p in pareto(pts)}
     names = sweep_labels(data) + [l for l in runs if l not in sweep_labels(data)]
@@ -283,20 +297,37 @@ def table(data: dict) -> str:
 READING = """Reading. The floors come from few runs (five beds; one same-bed pair) and
 every deviation is one run against one reference run, both scattered by chaos, so a
 setting counts as inaccurate only when it deviates by more than 2 sqrt(2) floors (a
-two-sided 95 % bound: with 5 indices x 6 settings per sweep, one or two chance
-exceedances per sweep are expected). Two sweeps (the earlier one kept in
+two-sided 95 % bound: with 5 indices x 9 settings, one or two chance exceedances are
+expected). Two sweeps with two engines (the earlier one kept in
 benchmarks/results/bed_accuracy_sweep1.json; the engine between them changed only the
 order of floating-point sums) agree on what repeats: 0.3 and 0.4 T_R raise M1 beyond
 the bound in both (3.3 and 8.2; 5.0 and 7.5 floors), 0.5 T_R and above blow up in both,
-and the default 0.2 T_R and the increment spring stay inside it in both. 0.1 T_R crossed
-it once, marginally (M1 3.0, then 2.3 floors): read as chance. A step that follows the
-Rayleigh time (`time.follow_rayleigh`) is the cheapest setting on the four indices but
-makes the bed 3 % taller at 20 s, 7.6 floors of the bed height: it stays opt-in. So the
-default 0.2 T_R is the cheapest fixed step the bed cannot tell from the reference, keeps
-a 2.5x margin to the step at which this bed blows up, and is the step of the study's
-LIGGGHTS runs, so the two compare step for step. The increment spring changes nothing
-measurable in this bed, so LIGGGHTS' history form stays the default, which keeps the
-cross-check with LIGGGHTS exact."""
+and the default 0.2 T_R and the increment spring stay inside it in both. (This sweep
+reran every f64 setting of a second sweep with the same engine: the indices came out
+bit for bit the same, the engine being deterministic; only the wall times are new.)
+A step that follows the Rayleigh time (`time.follow_rayleigh`) is cheap but makes the
+bed 3 % taller at 20 s, 7.6 floors of the bed height: it stays opt-in. The increment
+spring changes nothing measurable in this bed, so LIGGGHTS' history form stays the
+default, which keeps the cross-check with LIGGGHTS exact.
+
+f32 (`execution.precision = "f32"`) at 0.2 T_R shows no significant deviation (largest:
+M2, 1.3 floors) and is 12 % cheaper than the default here (21.0 s against the median
+23.8 s; `taichi-dem bench --precision f64 --precision f32`: 9 % at this bed's size, 16 %
+at 100k spheres, 32 % at a million). It fails at the same step as f64 (0.5 T_R, at the
+same step 492). At 0.4 T_R it happened to land inside the floors where f64 did not: one
+chaotic sample, and 0.4 T_R keeps only a 1.25x margin to the blow-up in either
+precision, so it is no candidate. So on this bed the chart cannot tell f32 from f64 and
+f32 is cheaper: on the per-index fronts it displaces the default, which sits on none of
+them (each front below the significance bound is ordered by chaos; the default's cost is
+the median of its five replicate runs). f64 stays the default nonetheless: f32's
+accuracy depends on the domain (an impact 30 m from the origin rebounds 3-11 % off f64;
+docs/stability.md), so it is refused where positions resolve worse than 2.5e-4 of the
+smallest radius, and the gain at the study's bed size (9-12 %) is inside this machine's
+drift; the exact cross-check with LIGGGHTS (double precision) and the study's
+reproduction are f64 runs. For large beds, where f32 gains 16-32 %, set it per case.
+The default 0.2 T_R is the cheapest fixed f64 step the bed cannot tell from the
+reference, keeps a 2.5x margin to the step at which this bed blows up, and is the step
+of the study's LIGGGHTS runs, so the two compare step for step."""
 
 
 def findings(data: dict) -> str:
@@ -308,11 +339,11 @@ def findings(data: dict) -> str:
     stable = [l for l in labels if not runs[l]["failed"]]
     ratio = {l: {k: dev[l][k] / floor[k] for k in dev[l] if floor[k] > 0} for l in stable}
     errors = {l: [f"{k} {r:.1f}" for k, r in ratio[l].items() if r > SIGNIFICANT] for l in stable}
-    clean = sorted((l for l in stable if not errors[l]), key=lambda l: runs[l]["wall_s"])
+    clean = sorted((l for l in stable if not errors[l]), key=lambda l: cost(data, l))
     chaos = ", ".join(f"{k} {same_bed[k] / floor[k]:.2f}" for k in INDICES if floor[k] > 0
                       and not math.isnan(same_bed[k]))
     measured = [k for k in INDICES if all(k in dev[l] for l in stable)]
-    fronts = {k: {p[2] for p in pareto([(runs[l]["wall_s"], dev[l][k], l) for l in stable])} for k in measured}
+    fronts = {k: {p[2] for p in pareto([(cost(data, l), dev[l][k], l) for l in stable])} for k in measured}
     on_front = [k for k in measured if DEFAULT_LABEL in fronts[k]]
     lines = [
         f"- Stopped by the stability guard: {', '.join(failed) or 'none'}"
@@ -320,17 +351,18 @@ def findings(data: dict) -> str:
         "- Significant deviations (above {:.2f} replicate floors; in floors): ".format(SIGNIFICANT)
         + ("; ".join(f"{l}: {', '.join(errors[l])}" for l in stable if errors[l]) or "none") + ".",
         "- No significant deviation on any index, cheapest first: "
-        + (", ".join(f"{l} ({runs[l]['wall_s']:.1f} s)" for l in clean) or "none") + ".",
+        + (", ".join(f"{l} ({cost(data, l):.1f} s)" for l in clean) or "none") + ".",
         f"- The same bed soaked at a 0.1 % longer default step differs from the default by (in replicate "
         f"floors) {chaos}: one sample of how far chaos alone moves a run (granular flow amplifies "
         "round-off), for scale.",
-        f"- The default ({runs[DEFAULT_LABEL]['wall_s']:.1f} s) is on the Pareto front for {len(on_front)} of "
+        f"- The default ({cost(data, DEFAULT_LABEL):.1f} s, median of its runs on the replicate beds) is on the "
+        f"Pareto front for {len(on_front)} of "
         f"{len(measured)} indices ({', '.join(on_front) or 'none'}).",
     ]
     return "\n".join(lines)
 
 
-EARLIER = [RESULTS / "bed_accuracy_sweep1.json", RESULTS / "bed_accuracy_sweep2.json"]
+EARLIER = [RESULTS / "bed_accuracy_sweep1.json"]
 
 
 def earlier_sweep() -> str:

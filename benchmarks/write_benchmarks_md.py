@@ -26,7 +26,7 @@ and comparisons are made inside one script run.
 
 ## Engine: particle-steps per second and where a step goes
 
-Soaking steps (swelling on) of a prepared bed, CPU arch, f64. `sr2` is the study's SR 2
+Soaking steps (swelling on) of a prepared bed, CPU arch, f64 unless the precision column says f32. `sr2` is the study's SR 2
 mixed bed (2247 spheres); `sr2:N` the same mixture scaled to N spheres (cross-section
 scaled, bed height kept), generated and settled as a run does. A step is split by timing
 each phase alone from the bed's own state: detection = neighbour-list rebuilds (one

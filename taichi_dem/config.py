@@ -26,6 +26,12 @@ WATER_DENSITY = 1000.0  # kg/m^3, for the water_uptake mass rule
 # Densest random packing a generated bed can reach: a bed whose spheres need more
 # volume than this fraction of the box cannot fit.
 RANDOM_CLOSE_PACKING = 0.64
+# f32 resolves a position to one ulp of its coordinate.  A 2 mm sphere's wall impact at
+# 0.01-0.1 m/s rebounds within 0.9 % of its f64 value up to an ulp of 1.2e-4 radii (3 m
+# from the origin), 1.1 % at 4.8e-4 (10 m) and 3-11 % at 9.5e-4 (30 m)
+# (docs/stability.md).  f32 is refused where the box's farthest coordinate has an ulp
+# above this fraction of the smallest radius.
+F32_RESOLUTION_LIMIT = 2.5e-4
 
 
 def _positive(v):
@@ -530,3 +536,24 @@ def validate(case: Case) -> None:
             raise CaseError(f"time.step = {case.time.step:.3g} s is {case.time.step / tr:.2f}x the Rayleigh time "
                             f"{tr:.3g} s of the smallest sphere, above the stability bound; use time.step = \"auto\" "
                             f"(= {case.time.rayleigh_fraction:g} x Rayleigh time) or a step <= {tr:.3g} s")
+    if case.execution.precision == "f32":
+        _check_f32_resolution(case)
+
+
+def _check_f32_resolution(case: Case) -> None:
+    import numpy as np
+
+    farthest = max(abs(c) for c in case.box.lower + case.box.upper)
+    ulp = float(np.spacing(np.float32(farthest)))
+    smallest = min(s.radius for s in case.species)
+    if ulp > F32_RESOLUTION_LIMIT * smallest:
+        raise CaseError(
+            f"execution.precision = \"f32\": positions {farthest:g} m from the origin are resolved to {ulp:.2g} m, "
+            f"{ulp / smallest:.1e} of the smallest radius ({smallest:g} m), coarser than the {F32_RESOLUTION_LIMIT:g} "
+            f"up to which f32 was measured accurate; use execution.precision = \"f64\", or move the box's "
+            f"origin to its centre (every coordinate within {_f32_reach(F32_RESOLUTION_LIMIT * smallest):.3g} m)")
+
+
+def _f32_reach(ulp: float) -> float:
+    """The largest |coordinate| whose f32 ulp is at most ``ulp``."""
+    return 2.0 ** (math.floor(math.log2(ulp)) + 24)

@@ -54,9 +54,12 @@ F32_SCRIPT = textwrap.dedent("""
     import numpy as np
     import taichi_dem
     import test_precision as tp
+    import test_stability as ts
 
     case, duration, peak = tp.pair_impact_case("f32")
     out = {{"impact": tp.impact_record(case), "duration": duration, "peak": peak}}
+    # Both sides of the measured time-step boundary (docs/stability.md), in f32.
+    out["wall_rebound"] = {{str(f): float(ts.wall_impact(f, precision="f32")) for f in (0.2, 0.7)}}
     # A tiny generated bed, prepared and soaked through the run path, in f32.
     sim = taichi_dem.Simulation(taichi_dem.load_case(tp.tiny_bed("f32")))
     sim.run({folder!r}, progress=False)
@@ -107,6 +110,14 @@ def test_f32_impact_agrees_with_f64(f32_run):
     assert f32["separation"] == pytest.approx(f64["separation"], rel=1e-3)
 
 
+def test_f32_keeps_the_time_step_boundary_of_f64(f32_run):
+    """The stability map finds the same boundary in both precisions: at 0.2 T_R a
+    0.1 m/s wall impact rebounds within 2 % of e v; at 0.7 T_R it gains energy."""
+    rebound = f32_run[0]["wall_rebound"]
+    assert rebound["0.2"] == pytest.approx(0.5, rel=0.02)
+    assert rebound["0.7"] > 1.0
+
+
 def test_f32_bed_runs_the_whole_case(f32_run):
     out, folder = f32_run
     assert out["bed"]["finite"] and out["bed"]["inside"]
@@ -126,3 +137,13 @@ def test_unknown_precision_names_the_choices():
     case, _, _ = pair_impact_case("f16")
     with pytest.raises(UserError, match="execution.precision.*f64.*f32"):
         taichi_dem.load_case(case)
+
+
+def test_f32_far_from_the_origin_is_refused_with_the_fix():
+    case, _, _ = pair_impact_case("f32")
+    case["box"] = {"lower": [0.0, 0.0, 0.0], "upper": [0.1, 0.1, 40.0]}  # ulp 3.8e-6 m at 40 m
+    with pytest.raises(UserError, match=r"precision = \"f32\".*40 m.*3.8e-06 m.*execution.precision = \"f64\""
+                                        r".*within 8 m"):
+        taichi_dem.load_case(case)
+    case["box"] = {"lower": [-0.1, -0.1, -0.1], "upper": [0.1, 0.1, 3.9]}  # ulp 2.4e-7 m: 1.2e-4 radii
+    taichi_dem.load_case(case)

@@ -9,9 +9,11 @@ R = 2e-3
 TR = rayleigh_time(R, Material(**SAP))
 
 
-def wall_impact(fraction, speed=0.1):
+def wall_impact(fraction, speed=0.1, precision="f64"):
+    """Rebound speed over impact speed (f32 needs its own process: test_precision.py)."""
     case = explicit_case([sphere((0, 0, -0.05 + 1.0001 * R), v=(0, 0, -speed))], material=SAP, wall_material=WALL,
-                         walls=["z-"], box=0.05, time={"step": fraction * TR, "allow_above_rayleigh": True})
+                         walls=["z-"], box=0.05, time={"step": fraction * TR, "allow_above_rayleigh": True},
+                         execution={"precision": precision})
     sim = taichi_dem.Simulation(taichi_dem.load_case(case))
     sim.step(int(0.06 / sim.dt))  # several contact times
     return sim.particles()["v"][0, 2] / speed
