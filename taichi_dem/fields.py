@@ -24,11 +24,15 @@ class FieldAllocator:
         self.place(shape, f)
         return f
 
-    def place(self, shape, *fields) -> None:
-        """Place fields side by side (one record per index) in a dense block."""
+    def place(self, shape, *fields, column_major: bool = False) -> None:
+        """Place fields side by side (one record per index) in a dense block.  A 2-D
+        block is row-major (f[i, k] beside f[i, k + 1]) unless ``column_major``
+        (f[i, k] beside f[i + 1, k])."""
         shape = tuple(shape) if isinstance(shape, (tuple, list)) else (shape,)
         if shape == ():
             self.builder.place(*fields)
+        elif column_major and len(shape) == 2:
+            self.builder.dense(ti.j, shape[1]).dense(ti.i, shape[0]).place(*fields)
         else:
             self.builder.dense(ti.axes(*range(len(shape))), shape).place(*fields)
 

@@ -104,10 +104,18 @@ class NeighbourGrid:
         self.neighbour_count = alloc.field(ti.i32, n)
         self.neighbours = ti.field(ti.i32)
         self.springs = ti.Vector.field(3, float)
-        alloc.place((n, capacity), self.neighbours, self.springs)  # a pair's index and spring together
+        # A pair's index and spring together, and the k-th entries of consecutive slots
+        # side by side (column-major): the pair loop walks the slots in order and reads
+        # the first few entries of each list, so each k is a sequential stream that the
+        # prefetcher follows.  Row-major lists (rows of `capacity` entries, 2 KB apart)
+        # cost a cache miss per sphere once the lists outgrow the cache: 10k spheres
+        # 2,613 -> 2,122 us per step, 100k 411 -> 307 ns per particle-step.  (On a GPU
+        # this is also the coalesced layout.)
+        alloc.place((n, capacity), self.neighbours, self.springs, column_major=True)
         self.new_count = alloc.field(ti.i32, n)
-        self.new_neighbours = alloc.field(ti.i32, (n, capacity))
-        self.new_springs = alloc.vector(3, float, (n, capacity))
+        self.new_neighbours = ti.field(ti.i32)
+        self.new_springs = ti.Vector.field(3, float)
+        alloc.place((n, capacity), self.new_neighbours, self.new_springs, column_major=True)
         self.wall_springs = alloc.vector(3, float, (n, 6))
         # Everything held per slot that a sphere keeps from build to build: what a
         # renumbering moves (besides the lists and the skin bookkeeping below).
