@@ -312,8 +312,9 @@ default, which keeps the cross-check with LIGGGHTS exact.
 
 f32 (`execution.precision = "f32"`) at 0.2 T_R shows no significant deviation (largest:
 M2, 1.3 floors) and is 12 % cheaper than the default here (21.0 s against the median
-23.8 s; `taichi-dem bench --precision f64 --precision f32`: 9 % at this bed's size, 16 %
-at 100k spheres, 32 % at a million). It fails at the same step as f64 (0.5 T_R, at the
+23.8 s; `taichi-dem bench --precision f64 --precision f32`: 9 % at this bed's size, 16-25 %
+at 100k spheres, 14-32 % at a million, before and after the column-major lists; this
+sweep's wall times predate that change, worth 4 % at this size). It fails at the same step as f64 (0.5 T_R, at the
 same step 492). At 0.4 T_R it happened to land inside the floors where f64 did not: one
 chaotic sample, and 0.4 T_R keeps only a 1.25x margin to the blow-up in either
 precision, so it is no candidate. So on this bed the chart cannot tell f32 from f64 and
@@ -324,7 +325,7 @@ accuracy depends on the domain (an impact 30 m from the origin rebounds 3-11 % o
 docs/stability.md), so it is refused where positions resolve worse than 2.5e-4 of the
 smallest radius, and the gain at the study's bed size (9-12 %) is inside this machine's
 drift; the exact cross-check with LIGGGHTS (double precision) and the study's
-reproduction are f64 runs. For large beds, where f32 gains 16-32 %, set it per case.
+reproduction are f64 runs. For large beds, where f32 gains 14-32 %, set it per case.
 The default 0.2 T_R is the cheapest fixed f64 step the bed cannot tell from the
 reference, keeps a 2.5x margin to the step at which this bed blows up, and is the step
 of the study's LIGGGHTS runs, so the two compare step for step."""
