@@ -160,8 +160,7 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
     # (A dense grid's rebuild renumbers the spheres, so every per-sphere field and the
     # lists are saved and restored, not just the moving state.)
     grid = engine.grid
-    kept = grid.carried_fields + [grid.neighbour_count, grid.neighbours, grid.springs, grid.x_at_build,
-                                  grid.r_at_build]
+    kept = grid.carried_fields + [grid.neighbour_count, grid.neighbours, grid.springs] + grid.build_records
     saved = [(f, f.to_numpy()) for f in kept]
     timers = _phase_timers(engine)
     reps = 20  # few enough that the bed does not drift far from its state

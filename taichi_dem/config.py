@@ -155,6 +155,10 @@ class ContactSettings:
     grid: str = field(default="auto", metadata={"choices": ("auto", "dense", "hashed")})
     # Neighbours stored per sphere (half list); 0 = sized from the final size ratio.
     neighbour_capacity: int = field(default=0, metadata={"check": _check(_non_negative, "a count >= 0 (0 = automatic)")})
+    # Check only the walls a sphere was near (within r + 2 skin) at the last list build;
+    # exact (a skipped wall cannot be touched before the next build), false checks every
+    # wall every step.
+    skip_far_walls: bool = True
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from .fields import FieldAllocator
 from .grid import NeighbourGrid, choose_layout, estimate_capacity
 from .state import ParticleState
 from .swelling import SwellingLaw
-from .walls import Walls
+from .walls import Walls, wall_planes
 
 
 def choose_mode(case: Case, count: int, arch: str = "cpu", threads: int | None = None) -> str:
@@ -74,8 +74,10 @@ class Engine:
             sp.radius for sp in case.species)
         self.grid_layout = choose_layout(case.contact.grid, count, case.box.lower, case.box.upper, smallest_cell)
         self.grid = NeighbourGrid(self.state, self.fields, self.capacity, case.contact.skin_fraction,
-                                  case.box.lower, case.box.upper, self.grid_layout, smallest_cell)
-        self.walls = Walls(case.box, self.contact, self.state, self.grid.wall_springs)
+                                  case.box.lower, case.box.upper, self.grid_layout, smallest_cell,
+                                  wall_planes(case.box))
+        self.walls = Walls(case.box, self.contact, self.state, self.grid.wall_springs,
+                           self.grid.wall_near if case.contact.skip_far_walls else None)
         self.swelling = SwellingLaw(case, self.fields)
         self.gravity = ti.Vector(list(case.gravity))
         self.steps_done = self.fields.field(ti.i32)
@@ -179,10 +181,10 @@ class Engine:
         ti.loop_config(serialize=True)
         for _ in range(1):
             n = self.state.active[None]
-            for i in range(n):
-                self.reset_loads(i, 0.0)
-            self.grid.rebuild_serial()
+            self.grid.rebuild_serial()  # first: the walls' forces read the lists' wall marks
             if self.grid.overflow_needed[None] == 0:
+                for i in range(n):
+                    self.reset_loads(i, 0.0)
                 for i in range(n):
                     self.accumulate_pair_forces(i, 0.0)
 
@@ -221,8 +223,8 @@ class Engine:
             self.compute_loads_fused()
             self._raise_on_overflow()
         else:
-            self.reset_all_loads(0.0)
             self._rebuild_if_needed(force=True)
+            self.reset_all_loads(0.0)
             self.accumulate_contact_forces(0.0)
 
     def advance(self, steps: int, soak_start: float, dt: float, swelling_on: bool,
@@ -299,7 +301,7 @@ class Engine:
         pair_springs = np.zeros((state.count, self.capacity, 3), dtype=springs.dtype)
         neighbours[first, rank] = second
         pair_springs[first, rank] = springs
-        for f in grid.carried_fields + [grid.x_at_build, grid.r_at_build]:
+        for f in grid.carried_fields + grid.build_records:
             values = f.to_numpy()
             values[:n] = values[:n][order]
             f.from_numpy(values)
@@ -344,6 +346,7 @@ class Engine:
         self.grid.neighbour_count.fill(0)
         self.grid.springs.fill(0.0)
         self.grid.wall_springs.fill(0.0)
+        self.grid.wall_near.fill(-1)  # every wall checked until the next build lists them
         self.grid.skin_used[None] = 1e300
 
     def contacts(self, snapshot: dict | None = None) -> np.ndarray:

@@ -79,7 +79,7 @@ def choose_layout(requested: str, count: int, lower, upper, smallest_cell: float
 @ti.data_oriented
 class NeighbourGrid:
     def __init__(self, state, alloc, capacity: int, skin_fraction: float, lower, upper=None,
-                 layout: str = "hashed", smallest_cell: float = 0.0):
+                 layout: str = "hashed", smallest_cell: float = 0.0, planes=()):
         n = state.count
         self.state = state
         self.capacity = capacity
@@ -117,6 +117,13 @@ class NeighbourGrid:
         self.new_springs = ti.Vector.field(3, float)
         alloc.place((n, capacity), self.new_neighbours, self.new_springs, column_major=True)
         self.wall_springs = alloc.vector(3, float, (n, 6))
+        # The walls' neighbour list: bit s of wall_near[i] is set when wall slot s was
+        # within r + 2 skin of sphere i at the last build (walls.wall_planes: slot,
+        # axis, inward sign, plane).  Walls run before the rebuild test in a step, so
+        # twice the pairs' margin: a sphere moves at most skin / 2 before the test
+        # fires, plus one step's travel.
+        self.planes = tuple(planes)
+        self.wall_near = alloc.field(ti.i32, n)
         # Everything held per slot that a sphere keeps from build to build: what a
         # renumbering moves (besides the lists and the skin bookkeeping below).
         self.carried_fields = [getattr(state, name) for name in state.PER_SPHERE] + [self.wall_springs]
@@ -127,6 +134,8 @@ class NeighbourGrid:
             self.moves = [(f, _twin(alloc, f)) for f in self.carried_fields + [self.sphere_bucket]]
         self.x_at_build = alloc.vector(3, float, n)
         self.r_at_build = alloc.field(float, n)
+        # What each build records per slot (a host renumbering between builds permutes it).
+        self.build_records = [self.x_at_build, self.r_at_build, self.wall_near]
         # Scalars: cell edge and skin of the current lists, skin used since the build,
         # the largest list length needed when over capacity (0 = fine), rebuild count.
         self.cell_size = alloc.field(float, ())
@@ -137,6 +146,7 @@ class NeighbourGrid:
 
     def initialise(self) -> None:
         self.skin_used[None] = 1e300  # forces a build before the first step
+        self.wall_near.fill(-1)  # and until then, every wall is checked
 
     # ------------------------------------------------------------ cells
     @ti.func
@@ -359,6 +369,20 @@ class NeighbourGrid:
             self.springs[i, k] = self.new_springs[i, k]
         self.x_at_build[i] = self.state.x[i]
         self.r_at_build[i] = self.state.radius[i]
+        self.list_walls(i)
+
+    @ti.func
+    def list_walls(self, i):
+        """Mark the walls near sphere i; a far wall's spring is zero (it is not touched)."""
+        near = 0
+        reach = self.state.radius[i] + 2.0 * self.skin[None]
+        for p in ti.static(self.planes):
+            slot, axis, sign, plane = ti.static(p)
+            if sign * (self.state.x[i][axis] - plane) < reach:
+                near |= 1 << slot
+            else:
+                self.wall_springs[i, slot] = ti.Vector([0.0, 0.0, 0.0])
+        self.wall_near[i] = near
 
     @ti.func
     def rebuild_serial(self):

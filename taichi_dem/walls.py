@@ -27,35 +27,44 @@ def wall_planes(box) -> list[tuple[int, int, int, float]]:
 
 @ti.data_oriented
 class Walls:
-    def __init__(self, box, contact, state, springs):
+    def __init__(self, box, contact, state, springs, near=None):
         self.planes = wall_planes(box)
         self.contact = contact
         self.state = state
         self.springs = springs  # (N, 6) vector field: one tangential spring per wall slot
+        # near: the grid's wall list (bit per wall slot, set at each build); None
+        # checks every wall every step.
+        self.near = near
+        self.listed_only = near is not None
 
     @ti.func
     def add_wall_forces(self, i, dt):
-        """Add every wall's contact force and torque to sphere i."""
+        """Add the contact force and torque of every wall listed for sphere i (every
+        wall when there is no list)."""
+        listed = -1
+        if ti.static(self.listed_only):
+            listed = self.near[i]
         for p in ti.static(self.planes):
             slot, axis, sign, plane = ti.static(p)
-            x = self.state.x[i]
-            r = self.state.radius[i]
-            distance = sign * (x[axis] - plane)
-            overlap = r - distance
-            if overlap > 0:
-                n = ti.Vector([0.0, 0.0, 0.0])
-                n[axis] = 1.0 * sign
-                s = self.state.species[i]
-                m = self.state.mass[i]
-                zero = ti.Vector([0.0, 0.0, 0.0])
-                force, f_t, arm_i, arm_j, spring = self.contact.force(
-                    overlap, n, self.state.v[i], self.state.omega[i], zero, r, r,
-                    r, m, self.contact.wall_youngs[s], self.contact.wall_shear[s],
-                    self.contact.wall_damping_normal[s], self.contact.wall_damping_tangential[s],
-                    self.contact.wall_friction[s],
-                    self.springs[i, slot], dt)
-                self.springs[i, slot] = spring
-                self.state.force[i] += force
-                self.state.torque[i] += -arm_i * n.cross(f_t)
-            else:
-                self.springs[i, slot] = history.separated_spring()
+            if (listed >> slot) & 1:
+                x = self.state.x[i]
+                r = self.state.radius[i]
+                distance = sign * (x[axis] - plane)
+                overlap = r - distance
+                if overlap > 0:
+                    n = ti.Vector([0.0, 0.0, 0.0])
+                    n[axis] = 1.0 * sign
+                    s = self.state.species[i]
+                    m = self.state.mass[i]
+                    zero = ti.Vector([0.0, 0.0, 0.0])
+                    force, f_t, arm_i, arm_j, spring = self.contact.force(
+                        overlap, n, self.state.v[i], self.state.omega[i], zero, r, r,
+                        r, m, self.contact.wall_youngs[s], self.contact.wall_shear[s],
+                        self.contact.wall_damping_normal[s], self.contact.wall_damping_tangential[s],
+                        self.contact.wall_friction[s],
+                        self.springs[i, slot], dt)
+                    self.springs[i, slot] = spring
+                    self.state.force[i] += force
+                    self.state.torque[i] += -arm_i * n.cross(f_t)
+                else:
+                    self.springs[i, slot] = history.separated_spring()
