@@ -297,38 +297,42 @@ def table(data: dict) -> str:
 READING = """Reading. The floors come from few runs (five beds; one same-bed pair) and
 every deviation is one run against one reference run, both scattered by chaos, so a
 setting counts as inaccurate only when it deviates by more than 2 sqrt(2) floors (a
-two-sided 95 % bound: with 5 indices x 9 settings, one or two chance exceedances are
-expected). Two sweeps with two engines (the earlier one kept in
-benchmarks/results/bed_accuracy_sweep1.json; the engine between them changed only the
-order of floating-point sums) agree on what repeats: 0.3 and 0.4 T_R raise M1 beyond
-the bound in both (3.3 and 8.2; 5.0 and 7.5 floors), 0.5 T_R and above blow up in both,
-and the default 0.2 T_R and the increment spring stay inside it in both. (This sweep
-reran every f64 setting of a second sweep with the same engine: the indices came out
-bit for bit the same, the engine being deterministic; only the wall times are new.)
-A step that follows the Rayleigh time (`time.follow_rayleigh`) is cheap but makes the
-bed 3 % taller at 20 s, 7.6 floors of the bed height: it stays opt-in. The increment
-spring changes nothing measurable in this bed, so LIGGGHTS' history form stays the
-default, which keeps the cross-check with LIGGGHTS exact.
+two-sided 95 % bound: with 5 indices x 9 settings, one or two chance exceedances per
+sweep are expected). Three sweeps with three engines (the earlier two kept in
+benchmarks/results/bed_accuracy_sweep1.json and _sweep2.json; the engines differ only in
+the order of floating-point sums, and a rerun of the second engine reproduced its f64
+indices bit for bit: the engine is deterministic, and only chaos separates the sweeps)
+agree on what repeats: 0.4 T_R raises M1 beyond the bound in all three (7.5, 5.0 and
+3.5 floors), 0.3 T_R in two of three (8.2, 3.3; 2.7 in this one), 0.5 T_R and above blow
+up in all three, and the default 0.2 T_R and the increment spring stay inside the bound
+in all three. 0.1 T_R crossed it once, marginally (M1 3.0 in the first sweep; 2.3 and
+2.2 since): read as chance. A step that follows the Rayleigh time (`time.follow_rayleigh`) is cheap
+but makes the bed 3 % taller at 20 s (7.6 and 6.7 floors of the bed height in the two
+sweeps that record it): it stays opt-in. The increment spring changes nothing
+measurable in this bed, so LIGGGHTS' history form stays the default, which keeps the
+cross-check with LIGGGHTS exact.
 
-f32 (`execution.precision = "f32"`) at 0.2 T_R shows no significant deviation (largest:
-M2, 1.3 floors) and is 12 % cheaper than the default here (21.0 s against the median
-23.8 s; `taichi-dem bench --precision f64 --precision f32`: 9 % at this bed's size, 16-25 %
-at 100k spheres, 14-32 % at a million, before and after the column-major lists; this
-sweep's wall times predate that change, worth 4 % at this size). It fails at the same step as f64 (0.5 T_R, at the
-same step 492). At 0.4 T_R it happened to land inside the floors where f64 did not: one
-chaotic sample, and 0.4 T_R keeps only a 1.25x margin to the blow-up in either
-precision, so it is no candidate. So on this bed the chart cannot tell f32 from f64 and
-f32 is cheaper: on the per-index fronts it displaces the default, which sits on none of
-them (each front below the significance bound is ordered by chaos; the default's cost is
-the median of its five replicate runs). f64 stays the default nonetheless: f32's
-accuracy depends on the domain (an impact 30 m from the origin rebounds 3-11 % off f64;
-docs/stability.md), so it is refused where positions resolve worse than 2.5e-4 of the
-smallest radius, and the gain at the study's bed size (9-12 %) is inside this machine's
-drift; the exact cross-check with LIGGGHTS (double precision) and the study's
-reproduction are f64 runs. For large beds, where f32 gains 14-32 %, set it per case.
-The default 0.2 T_R is the cheapest fixed f64 step the bed cannot tell from the
-reference, keeps a 2.5x margin to the step at which this bed blows up, and is the step
-of the study's LIGGGHTS runs, so the two compare step for step."""
+f32 (`execution.precision = "f32"`) at 0.2 T_R stays inside the bound in both sweeps
+that ran it (largest deviation M2, 1.3 and 2.3 floors) and is cheaper than the default:
+12 % in the second sweep, 6 % in this one, after the column-major lists took away much
+of the memory traffic f32 saves (`taichi-dem bench --precision f64 --precision f32`:
+9 % at this bed's size, 25 % at 100k spheres, 14 % at a million). It fails at the same
+step as f64 (0.5 T_R, at the same step 492). At 0.4 T_R it landed inside the bound in
+both sweeps where f64 did not: two chaotic samples, and 0.4 T_R keeps only a 1.25x
+margin to the blow-up in either precision, so it is no candidate for a default. So on
+this bed the chart cannot tell f32 from f64 and f32 is a few per cent cheaper: on the
+per-index fronts it and other settings inside the noise displace the default, which
+sits on 0-2 of them per sweep (fronts below the significance bound are ordered by
+chaos; the default's cost is the median of its five replicate runs). f64 stays the
+default nonetheless: f32's accuracy depends on the domain (an impact 30 m from the
+origin rebounds 3-11 % off f64; docs/stability.md), so it is refused where positions
+resolve worse than 2.5e-4 of the smallest radius; the gain at the study's bed size is
+inside this machine's drift; and the exact cross-check with LIGGGHTS (double precision)
+and the study's reproduction are f64 runs. For large beds, where f32 gains 14-25 %, set
+it per case. The default 0.2 T_R is the cheapest fixed f64 step the bed cannot tell
+from the reference in all three sweeps, keeps a 2.5x margin to the step at which this
+bed blows up, and is the step of the study's LIGGGHTS runs, so the two compare step for
+step."""
 
 
 def findings(data: dict) -> str:
@@ -363,7 +367,7 @@ def findings(data: dict) -> str:
     return "\n".join(lines)
 
 
-EARLIER = [RESULTS / "bed_accuracy_sweep1.json"]
+EARLIER = [RESULTS / "bed_accuracy_sweep1.json", RESULTS / "bed_accuracy_sweep2.json"]
 
 
 def earlier_sweep() -> str:
