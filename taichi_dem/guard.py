@@ -20,6 +20,10 @@ from .analysis.percolation import bed_height
 from .packing import kinetic_energy
 
 MAX_OVERLAP_RATIO = 1.5
+# The largest dt / T_R measured stable: the SR 2 bed soaks 20 s at 0.4 and blows up at
+# 0.5 (T_R of the dry fines; 0.45 of the swollen T_R when it fails), 1 m/s impacts gain
+# energy from 0.5 (docs/stability.md).
+LARGEST_STABLE_FRACTION = 0.4
 ENERGY_GROWTH = 10.0
 
 
@@ -74,7 +78,9 @@ class StabilityGuard:
 
     def advice(self, dt: float, rayleigh_time: float) -> str:
         ratio = dt / rayleigh_time
-        if ratio > self.case.time.rayleigh_fraction * 1.0001:
+        # The time step is the likely cause above the case's own fraction (an explicit
+        # step) or above the largest fraction measured stable, whatever the case asks.
+        if ratio > self.case.time.rayleigh_fraction * 1.0001 or ratio > LARGEST_STABLE_FRACTION:
             return (f"likely cause: time step {dt:.3g} s is {ratio:.2f}x the Rayleigh time {rayleigh_time:.3g} s "
                     f"of the smallest sphere (measured: impacts gain energy above 0.5-0.7x the Rayleigh time and "
                     f"the study's SR 2 bed blows up at 0.5x, docs/stability.md); use time.step = \"auto\" ({self.case.time.rayleigh_fraction:g} x Rayleigh "

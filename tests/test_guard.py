@@ -42,3 +42,19 @@ def test_guard_stays_quiet_on_the_same_drop_at_a_stable_step(tmp_path):
     out = sim.run(tmp_path / "run", progress=False)
     assert json.loads((out / "run.json").read_text())["status"] == "complete"
     assert sim.particles()["x"][0, 2] > -0.05  # it bounced on the floor
+
+
+def test_the_advice_blames_a_step_beyond_the_measured_boundary_even_at_the_cases_own_fraction():
+    """time.rayleigh_fraction = 0.9 runs at its own fraction, yet 0.9 T_R is past the
+    measured boundary (0.4-0.5 T_R): the advice names the time step, not the bed."""
+    from taichi_dem.guard import StabilityGuard
+
+    tr = rayleigh_time(2e-3, Material(**SAP))
+    for fraction, blames_step in ((0.9, True), (0.5, True), (0.2, False)):
+        case = dropped_sphere()
+        case = taichi_dem.load_case(case.to_dict() | {"time": dict(case.to_dict()["time"], rayleigh_fraction=fraction)})
+        sim = taichi_dem.Simulation(case)
+        guard = StabilityGuard(case, sim.particles())
+        advice = guard.advice(fraction * tr, tr)
+        sim.close()
+        assert advice.startswith("likely cause: time step") == blames_step, (fraction, advice)
