@@ -42,8 +42,18 @@ REFERENCE_LABEL = "dt 0.05 T_R (reference)"
 # the same bed drift apart in 20 s (granular flow is chaotic), the same-bed floor.
 PERTURBED_LABEL = "dt 0.2002 T_R (perturbed default)"
 
-# (label, case overrides): one point each on the chart.
+def rayleigh_time() -> float:
+    """T_R of the bed's smallest dry sphere (the unit of the swept steps)."""
+    sys.path.insert(0, str(ROOT))
+    from taichi_dem.config import load_case
+
+    return load_case(CASE).rayleigh_time(0.0)
+
+
+# (label, case overrides): one point each on the chart.  The sweep spans 1 % to 150 % of
+# T_R (issue 6, item 4); steps above T_R need time.allow_above_rayleigh.
 SETTINGS = [
+    ("dt 0.01 T_R", ["time.rayleigh_fraction=0.01"]),
     (REFERENCE_LABEL, ["time.rayleigh_fraction=0.05"]),
     ("dt 0.1 T_R", ["time.rayleigh_fraction=0.1"]),
     (DEFAULT_LABEL, []),
@@ -51,6 +61,8 @@ SETTINGS = [
     ("dt 0.4 T_R", ["time.rayleigh_fraction=0.4"]),
     ("dt 0.5 T_R", ["time.rayleigh_fraction=0.5"]),
     ("dt 0.7 T_R", ["time.rayleigh_fraction=0.7"]),
+    ("dt 1.0 T_R", ["time.rayleigh_fraction=1.0"]),
+    ("dt 1.5 T_R", [f"time.step={1.5 * rayleigh_time():.6g}", "time.allow_above_rayleigh=true"]),
     ("dt follows T_R (0.2)", ["time.follow_rayleigh=true"]),
     ("increment spring (0.2)", ["contact.tangential=increment"]),
     ("f32 (0.2)", ["execution.precision=f32"]),
@@ -264,7 +276,7 @@ def table(data: dict) -> str:
     dev, floor, same_bed = deviations(data)
     runs = data["runs"]
     head = ("| setting | steps | wall (s) | particle-steps/s | " + " | ".join(f"{k}" for k in INDICES)
-            + " | " + " | ".join(f"dev {k} / floor" for k in INDICES) + " | Pareto (of 4) |")
+            + " | " + " | ".join(f"dev {k} / floor" for k in INDICES) + f" | Pareto (of {len(INDICES)}) |")
     out = [head, "|" + "---|" * (5 + 2 * len(INDICES))]
     fronts = {}
     for k in INDICES:
@@ -302,7 +314,9 @@ sweep are expected). Three sweeps with three engines (the earlier two kept in
 benchmarks/results/bed_accuracy_sweep1.json and _sweep2.json; the engines differ only in
 the order of floating-point sums, and a rerun of the second engine reproduced its f64
 indices bit for bit: the engine is deterministic, and only chaos separates the sweeps)
-agree on what repeats: 0.4 T_R raises M1 beyond the bound in all three (7.5, 5.0 and
+agree on what repeats (this sweep adds 0.01 T_R, which stays within 1.3 floors of the
+0.05 T_R reference on every index, so the reference is converged to within the noise,
+and 1.0 and 1.5 T_R, which blow up like 0.5 and 0.7): 0.4 T_R raises M1 beyond the bound in all three (7.5, 5.0 and
 3.5 floors), 0.3 T_R in two of three (8.2, 3.3; 2.7 in this one), 0.5 T_R and above blow
 up in all three, and the default 0.2 T_R and the increment spring stay inside the bound
 in all three. 0.1 T_R crossed it once, marginally (M1 3.0 in the first sweep; 2.3 and
