@@ -76,6 +76,13 @@ class StabilityGuard:
         self.energy_budget = kinetic_energy(snapshot) + float(snapshot["mass"].sum()) * g * height
         self.energy_floor = 1e-12
 
+    def fix(self) -> str:
+        fraction = self.case.time.rayleigh_fraction
+        if fraction > LARGEST_STABLE_FRACTION:
+            return (f"lower time.rayleigh_fraction from {fraction:g} to {LARGEST_STABLE_FRACTION:g} or less "
+                    "(0.2, the default, keeps a 2.5x margin)")
+        return f"use time.step = \"auto\" ({fraction:g} x Rayleigh time) or a smaller step"
+
     def advice(self, dt: float, rayleigh_time: float) -> str:
         ratio = dt / rayleigh_time
         # The time step is the likely cause above the case's own fraction (an explicit
@@ -83,8 +90,7 @@ class StabilityGuard:
         if ratio > self.case.time.rayleigh_fraction * 1.0001 or ratio > LARGEST_STABLE_FRACTION:
             return (f"likely cause: time step {dt:.3g} s is {ratio:.2f}x the Rayleigh time {rayleigh_time:.3g} s "
                     f"of the smallest sphere (measured: impacts gain energy above 0.5-0.7x the Rayleigh time and "
-                    f"the study's SR 2 bed blows up at 0.5x, docs/stability.md); use time.step = \"auto\" ({self.case.time.rayleigh_fraction:g} x Rayleigh "
-                    "time) or a smaller step")
+                    f"the study's SR 2 bed blows up at 0.5x, docs/stability.md); {self.fix()}")
         return (f"time step {dt:.3g} s is {ratio:.2f}x the Rayleigh time {rayleigh_time:.3g} s; "
                 "likely cause: spheres created overlapping (explicit particles) or a load the contact stiffness "
                 "cannot carry; check the initial positions and materials, or lower time.rayleigh_fraction")

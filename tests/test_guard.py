@@ -58,3 +58,5 @@ def test_the_advice_blames_a_step_beyond_the_measured_boundary_even_at_the_cases
         advice = guard.advice(fraction * tr, tr)
         sim.close()
         assert advice.startswith("likely cause: time step") == blames_step, (fraction, advice)
+        if fraction > 0.4:  # the fix is not the setting the case already uses
+            assert f"lower time.rayleigh_fraction from {fraction:g} to 0.4" in advice

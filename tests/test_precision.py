@@ -32,6 +32,19 @@ def pair_impact_case(precision: str) -> tuple[dict, float, float]:
     return case, duration, hertz_peak_overlap(m / 2, R / 2, y, V)
 
 
+def real_fields(engine) -> list:
+    """The engine's real-valued fields: per-sphere state, lists' springs and skin
+    bookkeeping, contact tables, swelling factors."""
+    grid, contact = engine.grid, engine.contact
+    fields = [getattr(engine.state, n) for n in ("x", "v", "omega", "force", "torque", "radius", "dry_radius",
+                                                 "dry_mass", "mass", "inertia")]
+    fields += [grid.springs, grid.new_springs, grid.wall_springs, grid.x_at_build, grid.r_at_build,
+               grid.cell_size, grid.skin, grid.skin_used]
+    fields += [getattr(contact, name) for name in contact._tables]
+    fields += [engine.swelling.rate, engine.swelling.radius_factor, engine.swelling.volume_factor]
+    return fields
+
+
 def impact_record(case: dict, steps: int = 520) -> dict:
     """Steps in contact, peak overlap and separation speed of the pair impact."""
     sim = taichi_dem.Simulation(taichi_dem.load_case(case))
@@ -43,7 +56,8 @@ def impact_record(case: dict, steps: int = 520) -> dict:
     p = sim.particles()
     out = {"touching_steps": int(sum(o > 0 for o in overlaps)), "peak": max(overlaps),
            "separation": float(p["v"][1, 0] - p["v"][0, 0]), "dtype": str(p["x"].dtype),
-           "field_dtype": str(sim.engine.state.x.dtype), "dt": sim.dt}
+           "field_dtype": str(sim.engine.state.x.dtype), "dt": sim.dt,
+           "real_dtypes": sorted({str(f.dtype) for f in real_fields(sim.engine)})}
     sim.close()
     return out
 
@@ -89,6 +103,7 @@ def test_f32_impact_matches_hertz_closed_forms(f32_run):
     out, _ = f32_run
     impact = out["impact"]
     assert impact["field_dtype"] == "f32"
+    assert impact["real_dtypes"] == ["f32"]  # every real field follows the precision
     assert impact["dtype"] == "float64"  # snapshots are float64 whatever the fields hold
     assert impact["touching_steps"] * impact["dt"] == pytest.approx(out["duration"], rel=0.01)
     assert impact["peak"] == pytest.approx(out["peak"], rel=0.01)
@@ -104,7 +119,7 @@ def test_f32_impact_agrees_with_f64(f32_run):
     case, _, _ = pair_impact_case("f64")
     f64 = impact_record(case)
     f32 = f32_run[0]["impact"]
-    assert f64["field_dtype"] == "f64"
+    assert f64["field_dtype"] == "f64" and f64["real_dtypes"] == ["f64"]
     assert abs(f32["touching_steps"] - f64["touching_steps"]) <= 1
     assert f32["peak"] == pytest.approx(f64["peak"], rel=1e-3)
     assert f32["separation"] == pytest.approx(f64["separation"], rel=1e-3)

@@ -56,3 +56,41 @@ def test_a_sphere_lists_only_the_walls_within_reach():
     names = ["x-", "x+", "y-", "y+", "z-", "z+"]
     listed = [{names[s] for s in range(6) if near[k] >> s & 1} for k in range(3)]
     assert listed == [{"z-"}, set(), {"x-"}]
+
+
+def soak_pair(skip: bool, particles, steps: int, swap_after=None, grid="hashed") -> dict:
+    """Spheres without gravity in a box with a floor; optionally a host renumbering
+    (slots swapped) after ``swap_after`` steps, between two list builds."""
+    case = explicit_case(particles, material=SAP, wall_material=WALL, walls=["z-"],
+                         contact={"skip_far_walls": skip, "grid": grid})
+    sim = taichi_dem.Simulation(taichi_dem.load_case(case))
+    if swap_after is not None:
+        sim.step(swap_after)
+        sim.engine.renumber(np.array([1, 0]))
+        steps -= swap_after
+    sim.step(steps)
+    p = sim.particles()
+    sim.close()
+    return p
+
+
+def test_a_sphere_flying_into_a_wall_between_builds_bounces_the_same():
+    """It starts three skins (0.4 r each) off the floor at 0.3 m/s: lists are rebuilt on
+    the way, and the floor must be listed by the time it arrives."""
+    r = 2e-3
+    particles = [sphere((0, 0, -0.1 + r + 3 * 0.4 * r), v=(0, 0, -0.3))]
+    listed, every = soak_pair(True, particles, 4000), soak_pair(False, particles, 4000)
+    assert every["v"][0, 2] > 0  # it bounced
+    np.testing.assert_allclose(listed["v"], every["v"], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("grid", ["hashed", "dense"])
+def test_a_host_renumbering_moves_the_wall_marks_with_the_spheres(grid):
+    """Slot 0 nears the floor, slot 1 floats mid-box; after the slots are swapped on the
+    host the floor must stay listed for the sphere that nears it."""
+    r = 2e-3
+    particles = [sphere((0, 0, -0.1 + 1.05 * r), v=(0, 0, -0.01)), sphere((0.05, 0.05, 0.0))]
+    listed = soak_pair(True, particles, 400, swap_after=10, grid=grid)
+    every = soak_pair(False, particles, 400, swap_after=10, grid=grid)
+    assert every["v"][0, 2] > 0  # it bounced
+    np.testing.assert_allclose(listed["v"], every["v"], rtol=0, atol=1e-9)
