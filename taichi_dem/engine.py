@@ -73,10 +73,10 @@ class Engine:
         smallest_cell = 2.0 * max(sp.radius for sp in case.species) + case.contact.skin_fraction * min(
             sp.radius for sp in case.species)
         self.grid_layout = choose_layout(case.contact.grid, count, case.box.lower, case.box.upper, smallest_cell)
+        planes = wall_planes(case.box)
         self.grid = NeighbourGrid(self.state, self.fields, self.capacity, case.contact.skin_fraction,
-                                  case.box.lower, case.box.upper, self.grid_layout, smallest_cell,
-                                  wall_planes(case.box))
-        self.walls = Walls(case.box, self.contact, self.state, self.grid.wall_springs,
+                                  case.box.lower, case.box.upper, self.grid_layout, smallest_cell, planes)
+        self.walls = Walls(planes, self.contact, self.state, self.grid.wall_springs,
                            self.grid.wall_near if case.contact.skip_far_walls else None)
         self.swelling = SwellingLaw(case, self.fields)
         self.gravity = ti.Vector(list(case.gravity))

@@ -27,8 +27,8 @@ def wall_planes(box) -> list[tuple[int, int, int, float]]:
 
 @ti.data_oriented
 class Walls:
-    def __init__(self, box, contact, state, springs, near=None):
-        self.planes = wall_planes(box)
+    def __init__(self, planes, contact, state, springs, near=None):
+        self.planes = planes  # wall_planes(box)
         self.contact = contact
         self.state = state
         self.springs = springs  # (N, 6) vector field: one tangential spring per wall slot
