@@ -44,7 +44,6 @@ PERTURBED_LABEL = "dt 0.2002 T_R (perturbed default)"
 
 def rayleigh_time() -> float:
     """T_R of the bed's smallest dry sphere (the unit of the swept steps)."""
-    sys.path.insert(0, str(ROOT))
     from taichi_dem.config import load_case
 
     return load_case(CASE).rayleigh_time(0.0)

@@ -22,6 +22,7 @@ SAP = {"youngs_modulus": 5e4, "poisson_ratio": 0.5, "density": 1600.0, "friction
 WALL = {"youngs_modulus": 2.5e7, "poisson_ratio": 0.25, "friction": 0.096, "restitution": 0.5}
 FRACTIONS = [0.01, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0]
 R = 2e-3
+SPEED_COLOURS = ("#0072B2", "#E69F00", "#009E73")  # one colour per impact speed, on both charts
 
 
 def impact(fraction: float, speed: float, precision: str = "f64") -> dict:
@@ -100,7 +101,7 @@ def pareto_chart(rows: list[dict], path: Path) -> None:
     tr = rayleigh_time(R, Material(**SAP))
     fig, ax = plt.subplots(figsize=(6, 4))
     rows = [r for r in rows if precision_of(r) == "f64"]  # f32 changes the cost of a step, not their number
-    for speed, colour in zip(sorted({r["speed"] for r in rows}), ("#0072B2", "#E69F00", "#009E73")):
+    for speed, colour in zip(sorted({r["speed"] for r in rows}), SPEED_COLOURS):
         sel = sorted((r for r in rows if r["speed"] == speed and not r["energy_gain"]),
                      key=lambda r: r["dt_over_rayleigh"], reverse=True)  # cheapest first
         cost = [1.0 / (r["dt_over_rayleigh"] * tr) for r in sel]
@@ -164,7 +165,7 @@ def main() -> int:
     styles = {"f64": ("o-", 1.0), "f32": ("x--", 0.8)}
     for precision in sorted({precision_of(r) for r in rows}):
         marker, alpha = styles[precision]
-        for speed, colour in zip(sorted({r["speed"] for r in rows}), ("#0072B2", "#E69F00", "#009E73")):
+        for speed, colour in zip(sorted({r["speed"] for r in rows}), SPEED_COLOURS):
             sel = sorted((r for r in rows if r["speed"] == speed and precision_of(r) == precision),
                          key=lambda r: r["dt_over_rayleigh"])
             ax.loglog([r["dt_over_rayleigh"] for r in sel], [max(abs(r["rebound_error"]), 1e-5) for r in sel],

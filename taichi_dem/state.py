@@ -41,15 +41,11 @@ class ParticleState:
         self.active[None] = self.count
 
     def load(self, x, v, omega, radius, dry_radius, dry_mass, mass, species):
-        real = host_real()
-        self.x.from_numpy(np.asarray(x, dtype=real))
-        self.v.from_numpy(np.asarray(v, dtype=real))
-        self.omega.from_numpy(np.asarray(omega, dtype=real))
-        self.radius.from_numpy(np.asarray(radius, dtype=real))
-        self.dry_radius.from_numpy(np.asarray(dry_radius, dtype=real))
-        self.dry_mass.from_numpy(np.asarray(dry_mass, dtype=real))
-        self.mass.from_numpy(np.asarray(mass, dtype=real))
-        self.inertia.from_numpy(sphere_inertia_host(np.asarray(mass, float), np.asarray(radius, float)).astype(real))
+        inertia = sphere_inertia_host(np.asarray(mass, float), np.asarray(radius, float))
+        for f, values in ((self.x, x), (self.v, v), (self.omega, omega), (self.radius, radius),
+                          (self.dry_radius, dry_radius), (self.dry_mass, dry_mass), (self.mass, mass),
+                          (self.inertia, inertia)):
+            f.from_numpy(np.asarray(values, dtype=host_real()))
         self.species.from_numpy(np.asarray(species, dtype=np.int32))
         self.ident.from_numpy(np.arange(self.count, dtype=np.int32))
         self.force.fill(0.0)
