@@ -164,7 +164,8 @@ class ContactSettings:
 @dataclass(frozen=True)
 class ExecutionSettings:
     # fused: many steps per kernel launch on one thread (small beds); parallel: one
-    # parallel kernel per phase per step (large beds); auto: by bed size.
+    # parallel kernel per phase per step (large beds, many threads); auto: fused on up
+    # to two CPU threads, else parallel above parallel_above spheres (GPU: parallel).
     mode: str = field(default="auto", metadata={"choices": EXECUTIONS})
     parallel_above: int = field(default=20000, metadata={"check": _check(_positive, "a sphere count > 0")})
     # Longest stretch of steps run by one launch in fused mode.

@@ -10,8 +10,11 @@ One step, in order:
 ``fused`` runs many steps in one kernel launch on one thread: at a few thousand
 spheres a launch costs more than the physics (MEASUREMENTS.md: 395 us against 38 us
 per step).  ``parallel`` launches one parallel kernel per phase each step, which pays
-at large N.  ``auto`` picks by sphere count (``execution.parallel_above``).
+at large N on many threads.  ``auto`` picks fused on up to two CPU threads and by
+sphere count (``execution.parallel_above``) on more.
 """
+
+import os
 
 import numpy as np
 import taichi as ti
@@ -23,21 +26,29 @@ from .contact.model import ContactModel
 from .errors import CapacityError
 from .fields import FieldAllocator
 from .grid import NeighbourGrid, choose_layout, estimate_capacity
+from .runtime import cpu_threads
 from .state import ParticleState
 from .swelling import SwellingLaw
 from .walls import Walls, wall_planes
 
 
+FUSED_UP_TO_THREADS = 2  # auto stays fused on this many CPU threads or fewer, at any size
+
+
 def choose_mode(case: Case, count: int, arch: str = "cpu", threads: int | None = None) -> str:
     """fused or parallel.  auto: parallel on a GPU (one thread there is hopeless); on
-    one CPU thread always fused (BENCHMARKS.md, 100k spheres: 723 ns per particle-step
-    fused against 1214 parallel); on more threads by sphere count
-    (execution.parallel_above; at 100k on 2 threads parallel took 652 ns)."""
+    up to two CPU threads always fused: measured on 2 cores (BENCHMARKS.md, "What
+    Taichi's CPU backend allows"), the parallel pair loop pays its f64 atomics (about
+    1.5x the one-thread loop's work), so two threads barely beat one, and the fused
+    step won or tied at every size (SR 2 mixture at 100k: 270-273 ns per particle-step
+    fused against 312-335 parallel; 1M lattice: 162-163 against 151-175); on more
+    threads by sphere count (execution.parallel_above; not measured here, no such
+    machine)."""
     mode = case.execution.mode
     if mode == "auto":
         if arch != "cpu":
             return "parallel"
-        if threads == 1:
+        if (threads or os.cpu_count() or 1) <= FUSED_UP_TO_THREADS:
             return "fused"
         return "parallel" if count > case.execution.parallel_above else "fused"
     return mode
@@ -65,7 +76,7 @@ class Engine:
     def __init__(self, case: Case, count: int, capacity: int | None = None, arch: str = "cpu",
                  threads: int | None = None):
         self.case = case
-        self.mode = choose_mode(case, count, arch, threads)
+        self.mode = choose_mode(case, count, arch, threads or (cpu_threads() if arch == "cpu" else None))
         self.capacity = capacity or capacity_for(case)
         self.fields = FieldAllocator()
         self.state = ParticleState(count, self.fields)

@@ -49,6 +49,14 @@ def ensure_taichi(arch: str = "cpu", debug: bool = False, threads: int | None = 
     return arch
 
 
+def cpu_threads() -> int:
+    """Threads of the CPU backend's pool in this process (all cores unless a thread
+    count was given at the first initialisation)."""
+    import taichi as ti
+
+    return int(ti.lang.impl.current_cfg().cpu_max_num_threads)
+
+
 def host_real():
     """The numpy dtype of the fields' reals (float32 in an f32 process)."""
     return np.float32 if _state["precision"] == "f32" else np.float64
