@@ -73,10 +73,11 @@ def capacity_for(case: Case) -> int:
 class Engine:
     """Owns the device state and the step kernels for one case."""
 
-    def __init__(self, case: Case, count: int, capacity: int | None = None, arch: str = "cpu",
-                 threads: int | None = None):
+    def __init__(self, case: Case, count: int, capacity: int | None = None, arch: str = "cpu"):
         self.case = case
-        self.mode = choose_mode(case, count, arch, threads or (cpu_threads() if arch == "cpu" else None))
+        # by the threads of the pool this process runs (a thread count asked for after
+        # Taichi started would not change it)
+        self.mode = choose_mode(case, count, arch, cpu_threads() if arch == "cpu" else None)
         self.capacity = capacity or capacity_for(case)
         self.fields = FieldAllocator()
         self.state = ParticleState(count, self.fields)
@@ -167,24 +168,34 @@ class Engine:
     # ------------------------------------------------------------ fused kernels
     @ti.kernel
     def advance_fused(self, steps: ti.i32, soak_start: float, dt: float, swelling_on: ti.i32):
-        """Up to ``steps`` steps in one launch, on one thread.  Stops early (before
-        touching state) if a neighbour list would overflow; counts steps done."""
+        """Up to ``steps`` steps in one launch, on one thread.  Stops early if a
+        neighbour list would overflow; counts steps done.  A step's closing half kick
+        runs in the next step's first pass over the spheres, just before that step's
+        opening kick (the same two kicks in the same order, one pass fewer), and after
+        the last step completed in the launch."""
         ti.loop_config(serialize=True)
-        for s in range(steps):
-            if self.grid.overflow_needed[None] == 0:
-                t = soak_start + (self.steps_done[None] + 1) * dt
-                n = self.state.active[None]
-                self.grow_species(t, swelling_on)
-                for i in range(n):
-                    self.begin_step(i, dt, swelling_on)
-                if self.grid.needs_rebuild():
-                    self.grid.rebuild_serial()
+        for _ in range(1):
+            kick_pending = 0
+            for s in range(steps):
                 if self.grid.overflow_needed[None] == 0:
+                    t = soak_start + (self.steps_done[None] + 1) * dt
+                    n = self.state.active[None]
+                    self.grow_species(t, swelling_on)
                     for i in range(n):
-                        self.accumulate_pair_forces(i, dt)
-                    for i in range(n):
-                        integrator.half_kick(self.state, i, dt)
-                    self.steps_done[None] += 1
+                        if kick_pending != 0:
+                            integrator.half_kick(self.state, i, dt)
+                        self.begin_step(i, dt, swelling_on)
+                    kick_pending = 0
+                    if self.grid.needs_rebuild():
+                        self.grid.rebuild_serial()
+                    if self.grid.overflow_needed[None] == 0:
+                        for i in range(n):
+                            self.accumulate_pair_forces(i, dt)
+                        kick_pending = 1
+                        self.steps_done[None] += 1
+            if kick_pending != 0:
+                for i in range(self.state.active[None]):
+                    integrator.half_kick(self.state, i, dt)
 
     @ti.kernel
     def compute_loads_fused(self):

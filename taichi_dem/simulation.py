@@ -36,7 +36,7 @@ class Simulation:
         self.arch = ensure_taichi(arch, debug=debug, threads=threads, precision=self.case.execution.precision)
         from .engine import Engine  # Taichi modules load after ti.init
 
-        self.engine = Engine(self.case, self.case.particle_count(), arch=self.arch, threads=threads)
+        self.engine = Engine(self.case, self.case.particle_count(), arch=self.arch)
         self.dt = self.case.time_step()
         self.time = 0.0  # soaking time (s)
         self.step_count = 0  # soaking steps taken

@@ -28,3 +28,25 @@ def test_a_gpu_is_always_parallel_and_a_case_can_insist(auto_case):
     forced = taichi_dem.load_case(generated_case(counts=(60, 10), execution={"mode": "parallel"}))
     assert choose_mode(forced, 100, "cpu", 1) == "parallel"
 
+
+
+def test_fused_launches_of_any_length_give_the_same_numbers():
+    # A fused launch runs each step's closing half kick in the next step's first pass;
+    # one step per launch never merges a kick, so any difference shows a kick lost,
+    # doubled or taken with the wrong forces.
+    from test_grid import polydisperse_case
+
+    swelling = {"law": "exponential", "rate": 5.0, "diameter_ratio": 2.0}
+    base = polydisperse_case(300, 2.0, seed=5, swelling=swelling)
+    runs = []
+    for per_launch in (1, 7, 500):
+        case = taichi_dem.load_case(base.to_dict(), overrides=["execution.mode=fused",
+                                                               f"execution.steps_per_launch={per_launch}"])
+        sim = taichi_dem.Simulation(case)
+        sim.step(400)
+        assert sim.engine.grid.rebuild_count[None] > 2 and len(sim.engine.contacts()) > 50
+        runs.append(sim.particles())
+        sim.close()
+    for other in runs[1:]:
+        for key in ("x", "v", "omega", "radius"):
+            assert (other[key] == runs[0][key]).all(), key
