@@ -329,7 +329,7 @@ f32 (`execution.precision = "f32"`) at 0.2 T_R stays inside the bound in both sw
 that ran it (largest deviation M2, 1.3 and 2.3 floors) and is cheaper than the default:
 12 % in the second sweep, 6 % in this one, after the column-major lists took away much
 of the memory traffic f32 saves (`taichi-dem bench --precision f64 --precision f32`:
-9 % at this bed's size, 25 % at 100k spheres, 14 % at a million). It fails at the same
+9-13 % at this bed's size, 25-33 % at 100k spheres, 14-28 % at a million). It fails at the same
 step as f64 (0.5 T_R, at the same step 492). At 0.4 T_R it landed inside the bound in
 both sweeps where f64 did not: two chaotic samples, and 0.4 T_R keeps only a 1.25x
 margin to the blow-up in either precision, so it is no candidate for a default. So on
