@@ -4,6 +4,7 @@ sections kept in docs/.
 
     python benchmarks/write_benchmarks_md.py            # measure, then write
     python benchmarks/write_benchmarks_md.py --group size_ratio   # rerun one group
+    python benchmarks/write_benchmarks_md.py --group taichi_cpu   # rerun benchmarks/taichi_cpu.py
     python benchmarks/write_benchmarks_md.py --from-json benchmarks/results/engine.json
 """
 import argparse
@@ -15,6 +16,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "engine.json"
+TAICHI_CPU = RESULTS.with_name("taichi_cpu.json")  # benchmarks/taichi_cpu.py
 CHART = RESULTS.with_name("engine_scaling.png")
 
 INTRO = """# Benchmarks
@@ -65,6 +67,12 @@ def engine_section(data: dict) -> str:
         out.append(f"### {GROUP_TITLES.get(name, name)}\n\n{TABLE_HEADER}\n{rows}\n")
     if CHART.is_file():
         out.append("![cost per particle-step against N and size ratio](benchmarks/results/engine_scaling.png)\n")
+    if TAICHI_CPU.is_file():
+        from taichi_cpu import report
+
+        cpu = json.loads(TAICHI_CPU.read_text())
+        out.append(f"### Taichi's CPU backend (`python benchmarks/taichi_cpu.py`)\n\nMachine: {cpu['machine']}. "
+                   f"Load average (1 min) before the runs: {cpu['load_average']}.\n\n{report(cpu['results'])}\n")
     return "\n".join(out)
 
 
@@ -132,16 +140,24 @@ def main() -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--from-json", type=Path, help="use saved results instead of measuring")
     p.add_argument("--steps", type=int, default=0)
-    p.add_argument("--group", action="append", choices=list(GROUPS),
-                   help="rerun only this bench group (repeatable), keeping the others' saved results")
+    p.add_argument("--group", action="append", choices=list(GROUPS) + ["taichi_cpu"],
+                   help="rerun only this bench group (repeatable), keeping the others' saved results "
+                        "(taichi_cpu: benchmarks/taichi_cpu.py)")
     args = p.parse_args()
     if args.from_json:
         data = json.loads(args.from_json.read_text())
     else:
         RESULTS.parent.mkdir(parents=True, exist_ok=True)
         saved = json.loads(RESULTS.read_text()) if args.group and RESULTS.is_file() else None
-        data = measure(args.steps, args.group, saved)
-        RESULTS.write_text(json.dumps(data, indent=2))
+        bench_groups = [g for g in args.group or [] if g in GROUPS]
+        if not args.group or bench_groups:
+            data = measure(args.steps, bench_groups, saved)
+            RESULTS.write_text(json.dumps(data, indent=2))
+        else:
+            data = saved or measure(args.steps)  # no saved tables yet: measure them too
+        if not args.group or "taichi_cpu" in args.group:
+            subprocess.run([sys.executable, str(ROOT / "benchmarks" / "taichi_cpu.py"), "--json", str(TAICHI_CPU)],
+                           check=True, cwd=ROOT)
     if "groups" in data:
         scaling_chart(data, CHART)
     parts = [INTRO, engine_section(data)]

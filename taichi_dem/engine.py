@@ -38,8 +38,8 @@ FUSED_UP_TO_THREADS = 2  # auto stays fused on this many CPU threads or fewer, a
 def choose_mode(case: Case, count: int, arch: str = "cpu", threads: int | None = None) -> str:
     """fused or parallel.  auto: parallel on a GPU (one thread there is hopeless); on
     up to two CPU threads always fused: measured on 2 cores (BENCHMARKS.md, "What
-    Taichi's CPU backend allows"), the parallel pair loop pays its f64 atomics (about
-    1.5x the one-thread loop's work), so two threads barely beat one, and the fused
+    Taichi's CPU backend allows"), the parallel pair loop pays for its f64 atomics, so
+    on two threads it costs 2.2-3.8x the one-thread loop at 2k spheres, and the fused
     step won or tied at every size (SR 2 mixture at 100k: 270-273 ns per particle-step
     fused against 312-335 parallel; 1M lattice: 162-163 against 151-175); on more
     threads by sphere count (execution.parallel_above; not measured here, no such
