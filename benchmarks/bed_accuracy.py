@@ -341,7 +341,7 @@ default nonetheless: f32's accuracy depends on the domain (an impact 30 m from t
 origin rebounds 3-11 % off f64; docs/stability.md), so it is refused where positions
 resolve worse than 2.5e-4 of the smallest radius; the gain at the study's bed size is
 inside this machine's drift; and the exact cross-check with LIGGGHTS (double precision)
-and the study's reproduction are f64 runs. For large beds, where f32 gains 14-25 %, set
+and the study's reproduction are f64 runs. For large beds, where f32 gains 14-33 %, set
 it per case. The default 0.2 T_R is the cheapest fixed f64 step the bed cannot tell
 from the reference in all three sweeps, keeps a 2.5x margin to the step at which this
 bed blows up, and is the step of the study's LIGGGHTS runs, so the two compare step for

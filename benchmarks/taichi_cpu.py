@@ -97,22 +97,16 @@ def measure(threads: int, bed: str) -> dict:
     second.from_numpy(ends[:, 1].copy())
 
     @ti.kernel
-    def scatter_serial():
-        ti.loop_config(serialize=True)
+    def scatter(serial: ti.template()):
+        if ti.static(serial):
+            ti.loop_config(serialize=True)
         for p in range(pairs):
             f = b[first[p]] * 1e-3
             a[first[p]] += f
             a[second[p]] -= f
 
-    @ti.kernel
-    def scatter_parallel():
-        for p in range(pairs):
-            f = b[first[p]] * 1e-3
-            a[first[p]] += f
-            a[second[p]] -= f
-
-    out["scatter_serial_ns"] = best(scatter_serial, 5) / pairs * 1e9
-    out["scatter_atomic_ns"] = best(scatter_parallel, 5) / pairs * 1e9
+    out["scatter_serial_ns"] = best(lambda: scatter(True), 5) / pairs * 1e9
+    out["scatter_atomic_ns"] = best(lambda: scatter(False), 5) / pairs * 1e9
 
     case = taichi_dem.load_case(str(ROOT / "cases" / "mixed_sr2.toml"), overrides=[
         "preparation.method=explicit", f"preparation.file={bed}", "output.renders=false", "output.plots=false"])
@@ -121,18 +115,14 @@ def measure(threads: int, bed: str) -> dict:
     sim.step(2)
 
     @ti.kernel
-    def pair_loop_serial():
-        ti.loop_config(serialize=True)
+    def pair_loop(serial: ti.template()):
+        if ti.static(serial):
+            ti.loop_config(serialize=True)
         for i in range(state.active[None]):
             engine.accumulate_pair_forces(i, 0.0)
 
-    @ti.kernel
-    def pair_loop_parallel():
-        for i in range(state.active[None]):
-            engine.accumulate_pair_forces(i, 0.0)
-
-    out["pair_loop_serial_us"] = best(pair_loop_serial, 50) * 1e6
-    out["pair_loop_parallel_us"] = best(pair_loop_parallel, 50) * 1e6
+    out["pair_loop_serial_us"] = best(lambda: pair_loop(True), 50) * 1e6
+    out["pair_loop_parallel_us"] = best(lambda: pair_loop(False), 50) * 1e6
     out["spheres"] = state.active_count
     sim.close()
     return out

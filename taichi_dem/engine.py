@@ -77,7 +77,7 @@ class Engine:
         self.case = case
         # by the threads of the pool this process runs (a thread count asked for after
         # Taichi started would not change it)
-        self.mode = choose_mode(case, count, arch, cpu_threads() if arch == "cpu" else None)
+        self.mode = choose_mode(case, count, arch, cpu_threads())
         self.capacity = capacity or capacity_for(case)
         self.fields = FieldAllocator()
         self.state = ParticleState(count, self.fields)
@@ -175,25 +175,24 @@ class Engine:
         the last step completed in the launch."""
         ti.loop_config(serialize=True)
         for _ in range(1):
-            kick_pending = 0
+            # An overflow ends the launch's steps, so every step after the first follows
+            # a completed one, and the last closing kick is due unless a step overflowed.
             for s in range(steps):
                 if self.grid.overflow_needed[None] == 0:
                     t = soak_start + (self.steps_done[None] + 1) * dt
                     n = self.state.active[None]
                     self.grow_species(t, swelling_on)
                     for i in range(n):
-                        if kick_pending != 0:
+                        if s > 0:
                             integrator.half_kick(self.state, i, dt)
                         self.begin_step(i, dt, swelling_on)
-                    kick_pending = 0
                     if self.grid.needs_rebuild():
                         self.grid.rebuild_serial()
                     if self.grid.overflow_needed[None] == 0:
                         for i in range(n):
                             self.accumulate_pair_forces(i, dt)
-                        kick_pending = 1
                         self.steps_done[None] += 1
-            if kick_pending != 0:
+            if steps > 0 and self.grid.overflow_needed[None] == 0:
                 for i in range(self.state.active[None]):
                     integrator.half_kick(self.state, i, dt)
 
