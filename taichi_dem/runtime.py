@@ -3,10 +3,15 @@
 ``ti.init`` must run once per process before any field is created.  The CLI, the
 Python API and the test fixture all call :func:`ensure_taichi`; nothing calls
 ``ti.init`` at import.
+
+Compiled kernels are kept in Taichi's offline cache, in the folder
+:func:`kernel_cache_dir` names, so that a run does not compile the kernels a previous
+run (or ``taichi-dem warm-cache``) already compiled.
 """
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import numpy as np
 
@@ -16,6 +21,25 @@ ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal")
 # Floating-point precision of every real-valued field and kernel argument: the
 # Taichi modules declare them as ``float``, which Taichi maps to ``default_fp``.
 PRECISIONS = ("f64", "f32")
+CACHE_ENV = "TAICHI_DEM_CACHE"
+
+
+def kernel_cache_dir() -> Path:
+    """The folder of Taichi's offline kernel cache for this installation.
+
+    In order: the environment variable ``TAICHI_DEM_CACHE``; ``<checkout>/.cache/taichi``
+    when the package runs from a checkout with its virtual environment beside it
+    (``.venv/``, as ``scripts/setup.sh`` makes it); else the user's cache folder
+    (``$XDG_CACHE_HOME/taichi_dem``, by default ``~/.cache/taichi_dem``).
+    """
+    chosen = os.environ.get(CACHE_ENV)
+    if chosen:
+        return Path(chosen).expanduser()
+    checkout = Path(__file__).resolve().parent.parent
+    if (checkout / ".venv").is_dir() and (checkout / "pyproject.toml").is_file():
+        return checkout / ".cache" / "taichi"
+    user_cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(user_cache) / "taichi_dem"
 
 
 def ensure_taichi(arch: str = "cpu", debug: bool = False, threads: int | None = None,
@@ -40,7 +64,8 @@ def ensure_taichi(arch: str = "cpu", debug: bool = False, threads: int | None = 
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got '{precision}'")
     kwargs = dict(default_fp=getattr(ti, precision), default_ip=ti.i32, debug=debug,
-                  log_level=os.environ.get("TAICHI_DEM_LOG", "warn"))
+                  log_level=os.environ.get("TAICHI_DEM_LOG", "warn"),
+                  offline_cache=True, offline_cache_file_path=str(kernel_cache_dir()))
     if threads is not None and arch == "cpu":
         kwargs["cpu_max_num_threads"] = int(threads)
     ti.init(arch=getattr(ti, arch), **kwargs)
