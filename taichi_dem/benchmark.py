@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-SR2_CASE = "cases/mixed_sr2.toml"
+SR2_CASE = "mixed_sr2"  # a packaged case (catalog.py)
 
 
 def lattice_case(count: int, radius: float = 2e-3, mode: str = "auto") -> dict:
@@ -138,7 +138,9 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
     if bed.startswith("lattice:"):
         case = load_case(lattice_case(int(bed.split(":")[1]), mode=mode), overrides=overrides)
     elif bed == "sr2" or bed.startswith("sr2:") or bed.endswith(".toml"):
-        path = bed if bed.endswith(".toml") else SR2_CASE
+        from .catalog import resolve_case
+
+        path = resolve_case(bed if bed.endswith(".toml") else SR2_CASE)
         case = load_case(path, overrides=[f"execution.mode={mode}", "output.renders=false", "output.plots=false"]
                          + overrides)
     else:

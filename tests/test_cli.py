@@ -88,6 +88,27 @@ def test_a_second_run_into_the_same_folder_leaves_no_stale_frames(tmp_path):
     common = ["--out", str(out), "--set", "time.output_interval=0.05", "--no-progress"]
     assert main(["run", str(path), "--set", "time.soak=0.2", *common]) == 0
     assert len(list((out / "frames").glob("*.vtp"))) == 5
-    assert main(["run", str(path), "--set", "time.soak=0.05", *common]) == 0
+    assert main(["run", str(path), "--set", "time.soak=0.05", "--overwrite", *common]) == 0
     assert len(list((out / "frames").glob("*.vtp"))) == 2
     assert len(read_pvd(out / "particles.pvd")) == 2
+
+
+def test_a_run_into_a_folder_holding_a_run_is_refused_without_overwrite(tiny_run, tmp_path, capsys, monkeypatch):
+    import taichi_dem.simulation
+
+    _, out = tiny_run
+    before = (out / "run.json").read_bytes()
+    built = []
+    monkeypatch.setattr(taichi_dem.simulation, "Simulation", lambda *a, **k: built.append(a))
+    case = tmp_path / "tiny.toml"
+    case.write_text(tomli_w.dumps(generated_case(counts=(40, 6))))
+    assert main(["run", str(case), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert f"{out} already holds a run (run.json); give --overwrite" in err
+    assert not built and (out / "run.json").read_bytes() == before
+    monkeypatch.chdir(tmp_path)  # the default folder runs/<case name>/ is checked the same way
+    (tmp_path / "runs" / "tiny").mkdir(parents=True)
+    (tmp_path / "runs" / "tiny" / "run.json").write_text("{}")
+    assert main(["run", str(case)]) == 2
+    assert "runs/tiny already holds a run" in capsys.readouterr().err and not built

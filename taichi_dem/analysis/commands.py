@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import arguments
 from ..errors import UserError
 from ..io.run_folder import CsvLog, RunFolder, read_csv
 from .cells import Box
@@ -17,7 +18,7 @@ from .mixing import MIN_SPHERES
 from .percolation import BED_HEIGHT_PERCENTILE
 from .statistics import (index_change_percent, replicate_summary, second_half, student_t_test,
                          welch_t_test, finite)
-from .table import (DEFAULT_DENSITY, parse_species_map, table_from_liggghts, table_from_pvd,
+from .table import (DEFAULT_DENSITY, table_from_liggghts, table_from_pvd,
                     table_from_run_folder)
 
 INDEX_NAME = "indices.csv"
@@ -35,34 +36,34 @@ def register(subparsers) -> None:
     p.add_argument("--format", choices=["auto", "run", "pvd", "liggghts"], default="auto",
                    help="input kind; auto: a folder is a run folder, *.pvd a series, a file "
                         "starting with 'ITEM:' a LIGGGHTS dump")
-    p.add_argument("--out", metavar="FILE.csv",
+    p.add_argument("--out", metavar="FILE.csv", type=arguments.output_file,
                    help="output CSV (default: indices.csv in the run folder, beside the .pvd, "
                         "or beside the first dump file)")
-    p.add_argument("--species", metavar="TYPE=NAME,...",
+    p.add_argument("--species", metavar="TYPE=NAME,...", type=arguments.species_map,
                    help="atom type to species name, e.g. 1=fine,2=coarse (LIGGGHTS types; in "
                         "taichi_dem frames type = species index + 1); needed for dumps and for a "
                         ".pvd without run.json")
-    p.add_argument("--fine", metavar="NAME", help="species playing 'fine' (default: run.json's "
+    p.add_argument("--fine", metavar="NAME", type=arguments.name, help="species playing 'fine' (default: run.json's "
                    "analysis.fine, else 'fine')")
-    p.add_argument("--coarse", metavar="NAME", help="species playing 'coarse' (default: run.json's "
+    p.add_argument("--coarse", metavar="NAME", type=arguments.name, help="species playing 'coarse' (default: run.json's "
                    "analysis.coarse, else 'coarse')")
-    p.add_argument("--cell-size", type=float, metavar="M",
+    p.add_argument("--cell-size", type=arguments.positive_real, metavar="M",
                    help="slab thickness or cube edge, m (default: run.json's analysis.cell_size, "
                         "else the largest sphere radius in the final frame)")
     p.add_argument("--cells", choices=["slab", "cube"], default="slab",
                    help="sampling cells: horizontal slabs of the full cross-section, or cubes")
-    p.add_argument("--min-spheres", type=int, default=MIN_SPHERES, metavar="N",
+    p.add_argument("--min-spheres", type=arguments.non_negative_int, default=MIN_SPHERES, metavar="N",
                    help="a cell counts when it holds more than N spheres")
-    p.add_argument("--bed-percentile", type=float, default=BED_HEIGHT_PERCENTILE, metavar="P",
+    p.add_argument("--bed-percentile", type=arguments.percentile, default=BED_HEIGHT_PERCENTILE, metavar="P",
                    help="bed height = P-th percentile of the sphere tops z + r")
-    p.add_argument("--box", metavar="XLO,YLO,ZLO,XHI,YHI,ZHI",
+    p.add_argument("--box", metavar="XLO,YLO,ZLO,XHI,YHI,ZHI", type=arguments.box,
                    help="container box, m (default: run.json's box, the dump's BOX BOUNDS, or "
                         "the spheres' bounding box in the final frame)")
-    p.add_argument("--dt", type=float, metavar="S", help="LIGGGHTS time step, s (dumps only; required)")
-    p.add_argument("--t0-step", type=int, metavar="STEP",
+    p.add_argument("--dt", type=arguments.positive_real, metavar="S", help="LIGGGHTS time step, s (dumps only; required)")
+    p.add_argument("--t0-step", type=arguments.non_negative_int, metavar="STEP",
                    help="LIGGGHTS timestep at which soaking starts, t = (timestep - STEP) * dt "
                         "(default: the first dump's timestep); earlier dumps are skipped")
-    p.add_argument("--density", type=float, default=DEFAULT_DENSITY, metavar="KG_M3",
+    p.add_argument("--density", type=arguments.positive_real, default=DEFAULT_DENSITY, metavar="KG_M3",
                    help="sphere density for masses when a dump has no mass column")
     p.set_defaults(func=analyze_command)
 
@@ -74,26 +75,20 @@ def register(subparsers) -> None:
                     "between every pair of runs on those vbar_p samples. Runs given the same "
                     "--labels entry are replicates: they are also summarised together.")
     c.add_argument("runs", nargs="+", metavar="RUN", help="run folders (or indices.csv files)")
-    c.add_argument("--labels", metavar="A,B,...", help="one label per run (default: folder names); "
+    c.add_argument("--labels", metavar="A,B,...", type=arguments.name_list, help="one label per run (default: folder names); "
                    "repeat a label to group replicate seeds")
-    c.add_argument("--out", metavar="FILE.csv", help="also write the per-run table as CSV")
-    c.add_argument("--plot", metavar="DIR", help="also draw comparison charts into DIR")
+    c.add_argument("--out", metavar="FILE.csv", type=arguments.output_file,
+                   help="also write the per-run table as CSV")
+    c.add_argument("--plot", metavar="DIR", type=arguments.output_folder,
+                   help="also draw comparison charts into DIR")
     c.set_defaults(func=compare_command)
 
 
 # ---------------------------------------------------------------- analyze
 
-def _box_option(text: str | None) -> Box | None:
-    if text is None:
-        return None
-    try:
-        v = [float(s) for s in text.split(",")]
-    except ValueError:
-        v = []
-    if len(v) != 6 or not all(math.isfinite(a) for a in v) or not all(v[k] < v[k + 3] for k in range(3)):
-        raise UserError(f"--box {text!r}: give six numbers XLO,YLO,ZLO,XHI,YHI,ZHI (m) with each "
-                        "lower bound below its upper bound")
-    return Box(tuple(v[:3]), tuple(v[3:]))
+def _box_option(values: tuple[float, ...] | None) -> Box | None:
+    """The --box option's six numbers (checked by arguments.box) as a Box."""
+    return None if values is None else Box(tuple(values[:3]), tuple(values[3:]))
 
 
 def _detect_format(paths: list[str]) -> str:
@@ -123,14 +118,8 @@ def analyze_command(args) -> int:
     if fmt != "liggghts" and len(args.paths) != 1:
         raise UserError(f"give one run folder or .pvd file, not {len(args.paths)} paths "
                         "(several paths are for --format liggghts)")
-    if args.min_spheres < 0:
-        raise UserError(f"--min-spheres must be 0 or more, not {args.min_spheres}")
-    if not (0 < args.bed_percentile <= 100):
-        raise UserError(f"--bed-percentile must lie in (0, 100], not {args.bed_percentile}")
-    if args.cell_size is not None and not (args.cell_size > 0 and math.isfinite(args.cell_size)):
-        raise UserError(f"--cell-size must be a positive length in m, not {args.cell_size}")
     box = _box_option(args.box)
-    species_map = parse_species_map(args.species) if args.species else None
+    species_map = args.species
     options = dict(fine=args.fine, coarse=args.coarse, cell_size=args.cell_size,
                    cell_shape=args.cells, min_spheres=args.min_spheres,
                    bed_height_percentile=args.bed_percentile)

@@ -8,6 +8,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+from .. import arguments
+from ..runtime import ARCHES
+
 DEFAULT_BEDS = ["sr2", "sr2:10000", "sr2:100000"]
 
 
@@ -15,18 +18,21 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="benchmark the engine: particle-steps/s and the split of a step",
                               description="Time soaking steps of prepared beds and split a step into contact "
                                           "detection, forces and integration. Prints a table; --json saves it.")
-    p.add_argument("--bed", action="append", help="sr2, sr2:N (the SR 2 mixture scaled to N spheres), lattice:N "
-                                                   "or a case file, e.g. cases/mixed_sr4.toml (repeatable; "
-                                                   "default sr2, sr2:10000, sr2:100000)")
-    p.add_argument("--steps", type=int, default=0, help="steps per bed (default: about 3e7 particle-steps)")
+    p.add_argument("--bed", action="append", type=arguments.bench_bed,
+                   help="sr2, sr2:N (the SR 2 mixture scaled to N spheres), lattice:N or a case (file or "
+                        "packaged name), e.g. mixed_sr4 (repeatable; default sr2, sr2:10000, sr2:100000)")
+    p.add_argument("--steps", type=arguments.non_negative_int, default=0,
+                   help="steps per bed (default, or 0: about 3e7 particle-steps)")
     p.add_argument("--mode", default="auto", choices=["auto", "fused", "parallel"])
-    p.add_argument("--threads", type=int, action="append", help="CPU threads (repeatable, default 1 and 2)")
+    p.add_argument("--threads", type=arguments.thread_count, action="append",
+                   help="CPU threads (repeatable, default 1 and 2, as far as the machine has cores)")
     p.add_argument("--precision", action="append", choices=["f64", "f32"],
                    help="floating-point precision (repeatable, default f64); each bed runs every "
                         "precision back to back, so their ratio is measured in one run")
-    p.add_argument("--arch", default="cpu")
-    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    p.add_argument("--arch", default="cpu", choices=ARCHES)
+    p.add_argument("--json", metavar="FILE", type=arguments.output_file, help="write the results as JSON")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   type=arguments.override,
                    help="override a case entry of every bed, e.g. --set contact.skin_fraction=1")
     p.add_argument("--single", action="store_true", help=argparse_suppress())
     p.set_defaults(func=bench_command)
@@ -67,7 +73,7 @@ def bench_command(args) -> int:
         args.threads = args.threads[0] if args.threads else None
         return main_single(args)
     beds = args.bed or DEFAULT_BEDS
-    threads = args.threads or [1, 2]
+    threads = args.threads or sorted({1, min(2, arguments.usable_cores())})
     results = []
     print(f"machine: {machine()}")
     print(TABLE_HEADER)

@@ -1,29 +1,78 @@
-"""``taichi-dem run CASE [--out DIR] [--set KEY=VALUE ...]``: prepare, soak, write."""
+"""``taichi-dem run CASE [--out DIR] [--set KEY=VALUE ...] [--overwrite]``: prepare, soak, write."""
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
+
+from .. import arguments
+from ..errors import UserError
+from ..runtime import ARCHES
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("run", help="run a case file: prepare the bed, swell it, write the run folder",
                               description="Prepare the bed of a case (generation and settling), soak it, and "
                                           "write a run folder (ParaView series, CSV tables, renders, plots).")
-    p.add_argument("case", help="case file (TOML), e.g. cases/mixed_sr2.toml")
-    p.add_argument("--out", metavar="DIR", help="run folder (default runs/<case name>/)")
+    p.add_argument("case", type=arguments.case_source,
+                   help="case file (TOML), e.g. cases/mixed_sr2.toml, or the name of a packaged case, "
+                        "e.g. mixed_sr2 (taichi-dem cases lists them)")
+    p.add_argument("--out", metavar="DIR", type=arguments.output_folder,
+                   help="run folder (default runs/<case name>/)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="write into the run folder even if it holds an earlier run")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   type=arguments.override,
                    help="override a case entry by dotted key, e.g. --set time.soak=2 (repeatable)")
-    p.add_argument("--arch", default="cpu", help="Taichi arch: cpu (default), gpu, cuda, vulkan")
-    p.add_argument("--threads", type=int, help="CPU threads (default: all cores)")
+    p.add_argument("--arch", default="cpu", choices=ARCHES, help="Taichi arch (default cpu)")
+    p.add_argument("--threads", type=arguments.thread_count, help="CPU threads (default: all cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_command)
 
 
+def refuse_earlier_run(out: Path, overwrite: bool) -> None:
+    """A folder that holds a run (its run.json) is written into only with --overwrite."""
+    from ..io.run_folder import META_NAME
+
+    if not overwrite and (out / META_NAME).is_file():
+        raise UserError(f"{out} already holds a run ({META_NAME}); give --overwrite to replace it, "
+                        "or --out another folder")
+
+
 def run_command(args: argparse.Namespace) -> int:
     from ..config import load_case
-    from ..simulation import Simulation
 
     case = load_case(args.case, overrides=args.overrides)
-    sim = Simulation(case, arch=args.arch, threads=args.threads)
-    out = sim.run(args.out, progress=False if args.no_progress else None)
+    out = Path(args.out) if args.out else Path("runs") / case.name
+    refuse_earlier_run(out, args.overwrite)
+    out = run_case(case, out, arch=args.arch, threads=args.threads, progress=False if args.no_progress else None)
     print(f"run folder: {out}")
     return 0
+
+
+def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress: bool | None = None) -> Path:
+    """Prepare and soak a case into the run folder ``out``, then draw its default
+    renders and plots (what ``taichi-dem run`` does after checking its arguments)."""
+    from ..simulation import Simulation
+
+    out = Simulation(case, arch=arch, threads=threads).run(out, progress=progress)
+    draw_defaults(out, case)
+    return out
+
+
+def draw_defaults(out: Path, case) -> None:
+    """The run's default renders (case output.renders, with the series) and plots
+    (output.plots); a failure here is a warning, never fatal: the run is complete."""
+    from ..render.plots import plot_run
+    from ..render.snapshots import render_defaults
+
+    jobs = []
+    if case.output.renders and case.output.vtk:
+        jobs.append(render_defaults)
+    if case.output.plots:
+        jobs.append(plot_run)
+    for draw in jobs:
+        try:
+            draw(out)
+        except Exception as exc:  # drawing must not lose a finished run
+            print(f"taichi-dem: warning: {draw.__name__} failed: {exc}", file=sys.stderr)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .. import arguments
 from ..errors import UserError
 
 VIEW_CHOICES = ("front", "iso", "cutaway")
@@ -25,7 +26,7 @@ def cmd_render(args) -> int:
     from .animation import render_frames
 
     run = RunFolder(args.run)
-    size = snapshots.parse_size(args.size)
+    size = args.size
     if args.all:
         _say(render_frames(run, out_dir=args.out, view=args.view or "iso", size=size))
     elif args.frame is not None or args.time is not None:
@@ -40,12 +41,10 @@ def cmd_render(args) -> int:
 
 
 def cmd_animate(args) -> int:
-    from . import snapshots
     from .animation import animate
 
-    size = snapshots.parse_size(args.size)
     paths = animate(args.run, gif=args.gif or not args.mp4, mp4=args.mp4, fps=args.fps,
-                    view=args.view, size=size, every=args.every)
+                    view=args.view, size=args.size, every=args.every)
     movies = [p for p in paths if p.suffix in (".gif", ".mp4")]
     print(f"{len(paths) - len(movies)} frames in {paths[0].parent}")
     _say(movies)
@@ -77,10 +76,9 @@ def cmd_plot(args) -> int:
 
 
 def cmd_gallery(args) -> int:
-    from . import snapshots
     from .gallery import render_gallery
 
-    _say(render_gallery(args.runs, args.out, size=snapshots.parse_size(args.size), view=args.view))
+    _say(render_gallery(args.runs, args.out, size=args.size, view=args.view))
     return 0
 
 
@@ -92,14 +90,16 @@ def register(subparsers) -> None:
                     "final bed and the two side by side.")
     p.add_argument("run", type=Path, help="run folder written by 'taichi-dem run'")
     which = p.add_mutually_exclusive_group()
-    which.add_argument("--time", type=float, help="render the frame nearest this simulated time (s)")
-    which.add_argument("--frame", type=int, help="render frame N (negative counts from the end)")
+    which.add_argument("--time", type=arguments.non_negative_real,
+                       help="render the frame nearest this simulated time (s)")
+    which.add_argument("--frame", type=arguments.integer, help="render frame N (negative counts from the end)")
     which.add_argument("--all", action="store_true", help="render every frame (images/animation/)")
     p.add_argument("--view", choices=VIEW_CHOICES, default=None,
                    help="camera: front (x-z plane), iso, cutaway (iso with a quarter removed); "
                         "default iso for single frames, front for the initial/final pair")
-    p.add_argument("--size", default="1600x1200", help="picture size WIDTHxHEIGHT (default 1600x1200)")
-    p.add_argument("--out", type=Path, default=None,
+    p.add_argument("--size", default="1600x1200", type=arguments.picture_size,
+                   help="picture size WIDTHxHEIGHT (default 1600x1200)")
+    p.add_argument("--out", type=arguments.output_path, default=None,
                    help="output PNG (one frame) or folder (--all); default in the run folder")
     p.set_defaults(func=cmd_render)
 
@@ -110,10 +110,11 @@ def register(subparsers) -> None:
     p.add_argument("run", type=Path, help="run folder")
     p.add_argument("--gif", action="store_true", help="write a GIF (the default when --mp4 is not given)")
     p.add_argument("--mp4", action="store_true", help="write an MP4 (needs imageio and imageio-ffmpeg)")
-    p.add_argument("--fps", type=float, default=4.0, help="frames per second (default 4)")
-    p.add_argument("--every", type=int, default=1, help="use every N-th frame (default 1)")
+    p.add_argument("--fps", type=arguments.positive_real, default=4.0, help="frames per second (default 4)")
+    p.add_argument("--every", type=arguments.positive_int, default=1, help="use every N-th frame (default 1)")
     p.add_argument("--view", choices=VIEW_CHOICES, default="iso")
-    p.add_argument("--size", default="800x600", help="picture size WIDTHxHEIGHT (default 800x600)")
+    p.add_argument("--size", default="800x600", type=arguments.picture_size,
+                   help="picture size WIDTHxHEIGHT (default 800x600)")
     p.set_defaults(func=cmd_animate)
 
     p = subparsers.add_parser(
@@ -122,7 +123,7 @@ def register(subparsers) -> None:
                     "arrow keys to step through time. Without a display use 'taichi-dem export-html'.")
     p.add_argument("run", type=Path, help="run folder")
     p.add_argument("--view", choices=VIEW_CHOICES, default="iso", help="starting camera")
-    p.add_argument("--screenshot", type=Path, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--screenshot", type=arguments.output_file, default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=cmd_view)
 
     p = subparsers.add_parser(
@@ -130,8 +131,8 @@ def register(subparsers) -> None:
         description="One HTML file that a browser opens offline: drag to rotate, wheel to zoom, "
                     "a slider to step through time; spheres at their true radii (WebGL).")
     p.add_argument("run", type=Path, help="run folder")
-    p.add_argument("--out", type=Path, default=None, help="output file (default RUN/view.html)")
-    p.add_argument("--max-frames", type=int, default=60,
+    p.add_argument("--out", type=arguments.output_file, default=None, help="output file (default RUN/view.html)")
+    p.add_argument("--max-frames", type=arguments.positive_int, default=60,
                    help="keep at most this many frames, evenly spaced (default 60)")
     p.set_defaults(func=cmd_export_html)
 
@@ -147,7 +148,9 @@ def register(subparsers) -> None:
         description="For each run folder write <case>_initial.png, <case>_swollen.png and "
                     "<case>_initial_swollen.png (front view, 800x600) into --out.")
     p.add_argument("runs", type=Path, nargs="+", help="run folders")
-    p.add_argument("--out", type=Path, default=Path("renders"), help="gallery folder (default renders/)")
-    p.add_argument("--size", default="800x600", help="picture size WIDTHxHEIGHT (default 800x600)")
+    p.add_argument("--out", type=arguments.output_folder, default=Path("renders"),
+                   help="gallery folder (default renders/)")
+    p.add_argument("--size", default="800x600", type=arguments.picture_size,
+                   help="picture size WIDTHxHEIGHT (default 800x600)")
     p.add_argument("--view", choices=VIEW_CHOICES, default="front")
     p.set_defaults(func=cmd_gallery)

@@ -114,7 +114,7 @@ def test_user_mistakes_are_clear(tmp_path, series, capsys):
                           "--dt", "1"])
     assert f"{empty} is empty" in err
     err = errors(capsys, ["analyze", str(run), "--cell-size", "-1"])
-    assert "--cell-size must be a positive length" in err
+    assert "argument --cell-size: '-1' is not a finite number above 0" in err
     err = errors(capsys, ["analyze", str(tmp_path / "missing")])
     assert "missing does not exist" in err
     err = errors(capsys, ["compare", str(tmp_path / "post")])

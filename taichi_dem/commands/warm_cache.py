@@ -1,0 +1,61 @@
+"""``taichi-dem warm-cache [CASE ...]``: compile a case's kernels into the kernel cache.
+
+Taichi specialises the step's kernels to a case (its box walls, species, list
+capacity and mode are compile-time choices), so the cache holds them per case. This
+command builds each case's Simulation in memory and runs the work a run launches
+(generation, one settling check, a few soaking steps, a contact count) with the
+settling cut short; nothing is written but the cache (runtime.kernel_cache_dir).
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+from .. import arguments
+from ..runtime import ARCHES
+
+DEFAULT_CASES = ("demo", "mixed_sr2")
+SOAK_STEPS = 5
+# Settling stops at its first kinetic-energy check: one check interval of steps.
+SHORT_SETTLING = ["preparation.min_time=0", "preparation.rest_kinetic_energy_ratio=1e300",
+                  "preparation.check_interval=1e-3"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("warm-cache", help="compile the kernels of cases once, so later runs start warm",
+                              description="Compile the kernels of each case (default: "
+                                          f"{', '.join(DEFAULT_CASES)}) into Taichi's offline cache by "
+                                          "running a few steps of it in memory; scripts/setup.sh runs it.")
+    p.add_argument("cases", nargs="*", type=arguments.case_source, metavar="CASE",
+                   help="case files or packaged case names (default: " + " ".join(DEFAULT_CASES) + ")")
+    p.add_argument("--arch", default="cpu", choices=ARCHES, help="Taichi arch (default cpu)")
+    p.add_argument("--threads", type=arguments.thread_count,
+                   help="CPU threads, as the runs will use (default: all cores)")
+    p.set_defaults(func=warm_cache_command)
+
+
+def warm_case(path, arch: str = "cpu", threads: int | None = None) -> float:
+    """Compile one case's kernels (in memory); returns the wall time it took."""
+    from ..config import load_case
+    from ..simulation import Simulation
+
+    started = time.perf_counter()
+    case = load_case(path, overrides=SHORT_SETTLING)
+    sim = Simulation(case, arch=arch, threads=threads)
+    sim.prepare()
+    sim.step(SOAK_STEPS)
+    sim.engine.contacts(sim.engine.state.snapshot())
+    sim.close()
+    return time.perf_counter() - started
+
+
+def warm_cache_command(args: argparse.Namespace) -> int:
+    from ..catalog import resolve_case
+    from ..runtime import kernel_cache_dir
+
+    paths = args.cases or [resolve_case(name) for name in DEFAULT_CASES]
+    for path in paths:
+        wall = warm_case(path, arch=args.arch, threads=args.threads)
+        print(f"warm-cache: {path}: {wall:.1f} s", flush=True)
+    print(f"warm-cache: kernels cached in {kernel_cache_dir()}")
+    return 0
