@@ -101,7 +101,7 @@ def soak(bed: Path, overrides: list[str], out: Path) -> dict:
                      + overrides)
     sim = Simulation(case, threads=1)
     if sim.engine.mode == "fused":  # compile the step kernel outside the timed soak (0 steps)
-        sim.engine.advance_fused(0, 0.0, sim.dt, 1)
+        sim.engine.stepper.fused(0, 0.0, sim.dt, 1)
     failure = ""
     try:
         sim.run(out, progress=False)

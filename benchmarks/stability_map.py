@@ -27,7 +27,8 @@ SPEED_COLOURS = ("#0072B2", "#E69F00", "#009E73")  # one colour per impact speed
 
 def impact(fraction: float, speed: float, precision: str = "f64") -> dict:
     import taichi_dem
-    from taichi_dem.config import Material, rayleigh_time
+    from taichi_dem.config import Material
+    from taichi_dem.physics import rayleigh_time
     from taichi_dem.contact.model import effective_youngs
 
     tr = rayleigh_time(R, Material(**SAP))
@@ -96,7 +97,8 @@ def pareto_chart(rows: list[dict], path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from taichi_dem.config import Material, rayleigh_time
+    from taichi_dem.config import Material
+    from taichi_dem.physics import rayleigh_time
 
     tr = rayleigh_time(R, Material(**SAP))
     fig, ax = plt.subplots(figsize=(6, 4))

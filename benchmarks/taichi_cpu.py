@@ -119,7 +119,7 @@ def measure(threads: int, bed: str) -> dict:
         if ti.static(serial):
             ti.loop_config(serialize=True)
         for i in range(state.active[None]):
-            engine.accumulate_pair_forces(i, 0.0)
+            engine.pair_forces(i, engine.stepper.Clock(t=0.0, dt=0.0, swelling=0))
 
     out["pair_loop_serial_us"] = best(lambda: pair_loop(True), 50) * 1e6
     out["pair_loop_parallel_us"] = best(lambda: pair_loop(False), 50) * 1e6

@@ -15,14 +15,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import CaseError
+from .io.particles import read_particle_csv
+from .physics import MASS_RULES, SWELLING_LAWS, radius_factor, rayleigh_time
 
 WALL_NAMES = ("x-", "x+", "y-", "y+", "z-", "z+")
-SWELLING_LAWS = ("exponential", "none")
-MASS_RULES = ("constant_density", "constant_mass", "water_uptake")
 PREPARATIONS = ("mixed", "layered", "explicit")
 TANGENTIAL_MODELS = ("history", "increment")
 EXECUTIONS = ("auto", "fused", "parallel")
-WATER_DENSITY = 1000.0  # kg/m^3, for the water_uptake mass rule
 # Densest random packing a generated bed can reach: a bed whose spheres need more
 # volume than this fraction of the box cannot fit.
 RANDOM_CLOSE_PACKING = 0.64
@@ -91,7 +90,7 @@ class Species:
         sw = self.swelling
         if sw.law == "none":
             return self.radius
-        return self.radius * (1 + (sw.diameter_ratio ** 3 - 1) * (1 - math.exp(-sw.rate * t))) ** (1 / 3)
+        return self.radius * radius_factor(t, sw.rate, sw.diameter_ratio)
 
 
 @dataclass(frozen=True)
@@ -258,13 +257,6 @@ class Case:
                 return [plain(v) for v in obj]
             return obj
         return plain(self)
-
-
-def rayleigh_time(radius: float, material: Material) -> float:
-    """Rayleigh time (s) of a sphere of radius (m) of a material: pi r sqrt(rho/G) /
-    (0.1631 nu + 0.8766), with shear modulus G = E / (2 (1 + nu))."""
-    shear = material.youngs_modulus / (2 * (1 + material.poisson_ratio))
-    return math.pi * radius * math.sqrt(material.density / shear) / (0.1631 * material.poisson_ratio + 0.8766)
 
 
 # ---------------------------------------------------------------- generic builder
@@ -438,53 +430,11 @@ def load_case(source, overrides: list[str] | dict | None = None) -> Case:
             apply_override(data, key, val)
     prep = data.get("preparation")
     if isinstance(prep, dict) and prep.get("file"):
-        prep["particles"] = _read_particle_csv(base_dir / prep["file"])
+        prep["particles"] = read_particle_csv(base_dir / prep["file"])
     case = _build(Case, data, "")
     case = dataclasses.replace(case, source=str(source) if not isinstance(source, dict) else "")
     validate(case)
     return case
-
-
-PARTICLE_CSV_COLUMNS = ("x", "y", "z", "species", "vx", "vy", "vz", "wx", "wy", "wz")
-
-
-def write_particle_csv(path, snapshot: dict, species_names) -> None:
-    """Write spheres (a state snapshot) as a ``preparation.file`` CSV that
-    _read_particle_csv reads back exactly (floats at full precision)."""
-    import csv
-
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(PARTICLE_CSV_COLUMNS)
-        for x, s, v, omega in zip(snapshot["x"], snapshot["species"], snapshot["v"], snapshot["omega"]):
-            w.writerow([*(repr(float(c)) for c in x), species_names[int(s)], *(repr(float(c)) for c in v),
-                        *(repr(float(c)) for c in omega)])
-
-
-def _read_particle_csv(path: Path) -> list[dict]:
-    """Explicit particles from CSV with header x,y,z[,vx,vy,vz][,wx,wy,wz],species."""
-    import csv
-
-    if not path.is_file():
-        raise CaseError(f"preparation.file: {path} does not exist")
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    if not rows:
-        raise CaseError(f"preparation.file: {path} holds no particles")
-    need = {"x", "y", "z", "species"}
-    missing = need - set(rows[0])
-    if missing:
-        raise CaseError(f"preparation.file: {path} lacks column(s) {', '.join(sorted(missing))}; "
-                        "header must be x,y,z,species (vx,vy,vz,wx,wy,wz optional)")
-    out = []
-    for n, r in enumerate(rows, start=2):
-        try:
-            f = lambda k: float(r.get(k) or 0.0)
-            out.append({"species": r["species"], "x": [f("x"), f("y"), f("z")],
-                        "v": [f("vx"), f("vy"), f("vz")], "omega": [f("wx"), f("wy"), f("wz")]})
-        except ValueError as exc:
-            raise CaseError(f"preparation.file: {path} line {n}: {exc}") from None
-    return out
 
 
 def validate(case: Case) -> None:

@@ -24,14 +24,17 @@ or grown by more than half the skin since the build:
     2 max_i (|x_i - x_i,build| + (r_i - r_i,build)) < skin,
 so rebuilds happen only when the skin is used up (radius growth counts).
 A list that would exceed its capacity is never truncated: the needed size is
-recorded, the step is abandoned before any state changes, and the host raises.
+recorded, the old lists are kept, the rest of the launch is abandoned, and the host
+raises (``raise_on_overflow``).
 """
 
 import math
 
+import numpy as np
 import taichi as ti
 
 from .contact import history
+from .errors import CapacityError
 
 CELL_CLAMP = 1 << 20  # cell indices are clamped to +-2^20: a NaN or runaway position
 # must not become an out-of-range index (that segfaults the CPU backend).
@@ -76,16 +79,30 @@ def choose_layout(requested: str, count: int, lower, upper, smallest_cell: float
     return "dense" if math.prod(limits) <= DENSE_CELLS_PER_SPHERE * max(count, 128) else "hashed"
 
 
+def smallest_cell_size(radii, skin_fraction: float) -> float:
+    """The smallest cell edge a build can take: 2 r_max + skin at the dry radii
+    (radii only grow)."""
+    return 2.0 * max(radii) + skin_fraction * min(radii)
+
+
 @ti.data_oriented
 class NeighbourGrid:
-    def __init__(self, state, alloc, capacity: int, skin_fraction: float, lower, upper=None,
-                 layout: str = "hashed", smallest_cell: float = 0.0, planes=()):
+    """Cells and per-sphere half lists of neighbours with their tangential springs.
+
+    ``radii``: the species' dry radii (they size the cells); ``layout``: "dense",
+    "hashed" or "auto" (choose_layout).  ``movers``: the owners of per-slot fields (the
+    state, the walls), each with ``carried_fields`` (what a sphere keeps from build to
+    build) and optionally ``build_records``: a renumbering moves them."""
+
+    def __init__(self, state, alloc, capacity: int, skin_fraction: float, lower, upper, radii,
+                 layout: str = "auto", movers=()):
         n = state.count
         self.state = state
         self.capacity = capacity
         self.skin_fraction = skin_fraction
-        self.layout = layout
-        if layout == "dense":
+        smallest_cell = smallest_cell_size(radii, skin_fraction)
+        self.layout = choose_layout(layout, n, lower, upper, smallest_cell)
+        if self.layout == "dense":
             self.cell_limits = dense_cell_limits(lower, upper, smallest_cell)
             self.bucket_count = math.prod(self.cell_limits)
             self.extent = ti.Vector([u - l for l, u in zip(lower, upper)])
@@ -107,35 +124,27 @@ class NeighbourGrid:
         # A pair's index and spring together, and the k-th entries of consecutive slots
         # side by side (column-major): the pair loop walks the slots in order and reads
         # the first few entries of each list, so each k is a sequential stream that the
-        # prefetcher follows.  Row-major lists (rows of `capacity` entries, 2 KB apart)
-        # cost a cache miss per sphere once the lists outgrow the cache: 10k spheres
-        # 2,613 -> 2,122 us per step, 100k 411 -> 307 ns per particle-step.  (On a GPU
-        # this is also the coalesced layout.)
+        # prefetcher follows, where rows of ``capacity`` entries cost a cache miss per
+        # sphere once the lists outgrow the cache (BENCHMARKS.md).  On a GPU this is also
+        # the coalesced layout.
         alloc.place((n, capacity), self.neighbours, self.springs, column_major=True)
         self.new_count = alloc.field(ti.i32, n)
         self.new_neighbours = ti.field(ti.i32)
         self.new_springs = ti.Vector.field(3, float)
         alloc.place((n, capacity), self.new_neighbours, self.new_springs, column_major=True)
-        self.wall_springs = alloc.vector(3, float, (n, 6))
-        # The walls' neighbour list: bit s of wall_near[i] is set when wall slot s was
-        # within r + 2 skin of sphere i at the last build (walls.wall_planes: slot,
-        # axis, inward sign, plane).  Walls run before the rebuild test in a step, so
-        # twice the pairs' margin: a sphere moves at most skin / 2 before the test
-        # fires, plus one step's travel.
-        self.planes = tuple(planes)
-        self.wall_near = alloc.field(ti.i32, n)
-        # Everything held per slot that a sphere keeps from build to build: what a
-        # renumbering moves (besides the lists and the skin bookkeeping below).
-        self.carried_fields = [getattr(state, name) for name in state.PER_SPHERE] + [self.wall_springs]
-        # Dense grids renumber the spheres in cell order at every build (below),
-        # through a twin of each carried field (and of the sphere's cell).
-        self.renumbers = layout == "dense"
-        if self.renumbers:
-            self.moves = [(f, _twin(alloc, f)) for f in self.carried_fields + [self.sphere_bucket]]
         self.x_at_build = alloc.vector(3, float, n)
         self.r_at_build = alloc.field(float, n)
-        # What each build records per slot (a host renumbering between builds permutes it).
-        self.build_records = [self.x_at_build, self.r_at_build, self.wall_near]
+        # Everything held per slot that a sphere keeps from build to build (what a
+        # renumbering moves besides the lists), and what each build records per slot
+        # (a host renumbering between builds permutes it too).
+        self.carried_fields = [f for owner in movers for f in owner.carried_fields]
+        self.build_records = [self.x_at_build, self.r_at_build] + [
+            f for owner in movers for f in getattr(owner, "build_records", [])]
+        # Dense grids renumber the spheres in cell order at every build (below),
+        # through a twin of each carried field (and of the sphere's cell).
+        self.renumbers = self.layout == "dense"
+        if self.renumbers:
+            self.moves = [(f, _twin(alloc, f)) for f in self.carried_fields + [self.sphere_bucket]]
         # Scalars: cell edge and skin of the current lists, skin used since the build,
         # the largest list length needed when over capacity (0 = fine), rebuild count.
         self.cell_size = alloc.field(float, ())
@@ -145,8 +154,22 @@ class NeighbourGrid:
         self.rebuild_count = alloc.field(ti.i32, ())
 
     def initialise(self) -> None:
-        self.skin_used[None] = 1e300  # forces a build before the first step
-        self.wall_near.fill(-1)  # and until then, every wall is checked
+        self.request_rebuild()
+
+    # ------------------------------------------------------------ host operations
+    def request_rebuild(self) -> None:
+        """Build the lists before the next step (positions were set from outside)."""
+        self.skin_used[None] = 1e300
+
+    def invalidate(self) -> None:
+        """Empty lists, zero springs, and a build before the next step."""
+        self.neighbour_count.fill(0)
+        self.springs.fill(0.0)
+        self.request_rebuild()
+
+    def overflow(self) -> int:
+        """The list length a sphere needed beyond the capacity (0: none)."""
+        return int(self.overflow_needed[None])
 
     # ------------------------------------------------------------ cells
     @ti.func
@@ -191,20 +214,30 @@ class NeighbourGrid:
 
     # ------------------------------------------------------------ rebuild rule
     @ti.func
-    def needs_rebuild(self) -> ti.i32:
+    def rebuild_due(self) -> ti.i32:
+        """The rebuild rule: some sphere has moved or grown by half the skin."""
         return 2.0 * self.skin_used[None] >= self.skin[None]
 
     @ti.func
-    def record_skin_use(self, i):
+    def record_skin_use(self, i, clock):
         """Skin used by sphere i since the build: displacement plus radius growth."""
         used = (self.state.x[i] - self.x_at_build[i]).norm() + (self.state.radius[i] - self.r_at_build[i])
         if not (used == used):
             used = 1e300  # NaN: force a rebuild; the guard reports it
         ti.atomic_max(self.skin_used[None], used)
 
+    @ti.func
+    def overflowed(self) -> ti.i32:
+        """1 once a list would have exceeded its capacity (the lists were kept)."""
+        return self.overflow_needed[None] != 0
+
+    @ti.func
+    def built(self) -> ti.i32:
+        return self.overflow_needed[None] == 0
+
     # ------------------------------------------------------------ build phases
     @ti.func
-    def size_cells(self):
+    def size_cells(self, clock):
         """Cell edge and skin from the current radii (serial reduction)."""
         r_max = 0.0
         r_min = 1e300
@@ -222,26 +255,26 @@ class NeighbourGrid:
             self.bucket_fill[b] = 0
 
     @ti.func
-    def bin_sphere(self, i):
+    def bin_sphere(self, i, clock):
         b = self.bucket_of(self.cell_of(self.state.x[i]))
         self.sphere_bucket[i] = b
         ti.atomic_add(self.bucket_size[b], 1)
 
     @ti.func
-    def prefix_sum_buckets(self):
+    def prefix_sum_buckets(self, clock):
         total = 0
         for b in range(self.bucket_count):
             self.bucket_start[b] = total
             total += self.bucket_size[b]
 
     @ti.func
-    def place_sphere(self, i):
+    def place_sphere(self, i, clock):
         b = self.sphere_bucket[i]
         slot = ti.atomic_add(self.bucket_fill[b], 1)
         self.sorted_spheres[self.bucket_start[b] + slot] = i
 
     @ti.func
-    def list_neighbours(self, i):
+    def list_neighbours(self, i, clock):
         """New half list of sphere i, each pair carrying its old spring."""
         xi = self.state.x[i]
         ri = self.state.radius[i]
@@ -300,12 +333,17 @@ class NeighbourGrid:
 
     # ------------------------------------------------------------ dense: cell order
     @ti.func
-    def gather_moved(self, k):
+    def gather_moved(self, k, clock):
         """Slot k's sphere-to-be (old slot sorted_spheres[k]) into the twins."""
         old = self.sorted_spheres[k]
         for move in ti.static(self.moves):
             field, twin = ti.static(move)
             _copy_slot(twin, k, field, old)
+
+    @ti.func
+    def renumber_slot(self, k, clock):
+        """Slot k takes its twin: the spheres are in cell order."""
+        self.place_moved(k, True)
 
     @ti.func
     def place_moved(self, k, forward: ti.template()):
@@ -331,7 +369,7 @@ class NeighbourGrid:
         return spring
 
     @ti.func
-    def list_upper_neighbours(self, i):
+    def list_upper_neighbours(self, i, clock):
         """New half list of slot i on a dense grid whose cells are in slot order: the
         partners j > i are exactly the rest of i's row of three cells and the four rows
         above it (13 cells, a half stencil), each a contiguous run of slots: no test of
@@ -361,131 +399,62 @@ class NeighbourGrid:
         self.finish_list(i, count, needed)
 
     @ti.func
-    def commit_list(self, i):
-        count = self.new_count[i]
-        self.neighbour_count[i] = count
-        for k in range(count):
-            self.neighbours[i, k] = self.new_neighbours[i, k]
-            self.springs[i, k] = self.new_springs[i, k]
-        self.x_at_build[i] = self.state.x[i]
-        self.r_at_build[i] = self.state.radius[i]
-        self.list_walls(i)
-
-    @ti.func
-    def list_walls(self, i):
-        """Mark the walls near sphere i; a far wall's spring is zero (it is not touched)."""
-        near = 0
-        reach = self.state.radius[i] + 2.0 * self.skin[None]
-        for p in ti.static(self.planes):
-            slot, axis, sign, plane = ti.static(p)
-            if sign * (self.state.x[i][axis] - plane) < reach:
-                near |= 1 << slot
-            else:
-                self.wall_springs[i, slot] = ti.Vector([0.0, 0.0, 0.0])
-        self.wall_near[i] = near
-
-    @ti.func
-    def rebuild_serial(self):
-        """The whole rebuild on one thread (used inside fused multi-step kernels).
-        Leaves the old lists in place when a list would overflow."""
-        self.size_cells()
-        for i in range(self.state.active[None]):
-            self.bin_sphere(i)
-        self.prefix_sum_buckets()
-        for i in range(self.state.active[None]):
-            self.place_sphere(i)
-        if ti.static(self.renumbers):
-            for k in range(self.state.active[None]):
-                self.gather_moved(k)
-            for k in range(self.state.active[None]):
-                self.place_moved(k, True)
-            for i in range(self.state.active[None]):
-                self.list_upper_neighbours(i)
-        else:
-            for i in range(self.state.active[None]):
-                self.list_neighbours(i)
+    def settle_list(self, i, clock):
+        """Slot i takes its new list; or, when some list overflowed, the spheres go back
+        to their old slots (which the old lists use) and the old lists stay."""
         if self.overflow_needed[None] == 0:
-            for i in range(self.state.active[None]):
-                self.commit_list(i)
+            count = self.new_count[i]
+            self.neighbour_count[i] = count
+            for k in range(count):
+                self.neighbours[i, k] = self.new_neighbours[i, k]
+                self.springs[i, k] = self.new_springs[i, k]
+            self.x_at_build[i] = self.state.x[i]
+            self.r_at_build[i] = self.state.radius[i]
+        elif ti.static(self.renumbers):
+            self.place_moved(i, False)
+
+    @ti.func
+    def finish_build(self, clock):
+        if self.overflow_needed[None] == 0:
             self.skin_used[None] = 0.0
             self.rebuild_count[None] += 1
-        if ti.static(self.renumbers):
-            if self.overflow_needed[None] != 0:
-                for k in range(self.state.active[None]):
-                    self.place_moved(k, False)  # back to the old slots, which the old lists use
 
-    # ------------------------------------------------------------ parallel rebuild
-    @ti.kernel
-    def size_cells_kernel(self):
-        ti.loop_config(serialize=True)
-        for _ in range(1):
-            self.size_cells()
+    def build_phases(self, listers=()) -> tuple:
+        """The build of the lists, in order (step.py phases).  ``listers``: (name,
+        ti.func(i, skin)) of other owners that list their contacts against the new
+        build (the walls), run per sphere when it succeeded."""
+        from .step import EACH, IN_ORDER, LOCAL, ONCE, Phase
 
-    @ti.kernel
-    def bin_spheres(self):
-        for i in range(self.state.active[None]):
-            self.bin_sphere(i)
+        renumbering = (Phase("gather_in_cell_order", EACH, self.gather_moved),
+                       Phase("renumber_in_cell_order", EACH, self.renumber_slot)) if self.renumbers else ()
+        listing = self.list_upper_neighbours if self.renumbers else self.list_neighbours
+        return (Phase("size_cells", ONCE, self.size_cells),
+                Phase("bin_spheres", EACH, self.bin_sphere),
+                Phase("prefix_sum_cells", ONCE, self.prefix_sum_buckets),
+                # in slot order: a cell's spheres ascend, which the listing relies on
+                Phase("place_spheres", IN_ORDER, self.place_sphere),
+                *renumbering,
+                Phase("list_neighbours", EACH, listing),
+                Phase("settle_lists", EACH, self.settle_list),
+                *(Phase(name, LOCAL, self._with_skin(lister), self.built) for name, lister in listers),
+                Phase("finish_build", ONCE, self.finish_build))
 
-    @ti.kernel
-    def prefix_sum_kernel(self):
-        ti.loop_config(serialize=True)
-        for _ in range(1):
-            self.prefix_sum_buckets()
+    def _with_skin(self, lister):
+        @ti.func
+        def run(i, clock):
+            lister(i, self.skin[None])
+        return run
 
-    @ti.kernel
-    def place_spheres(self):
-        # Serial on purpose: spheres enter their cell in ascending index, which
-        # list_neighbours relies on (a few ns per sphere, small beside the listing).
-        ti.loop_config(serialize=True)
-        for i in range(self.state.active[None]):
-            self.place_sphere(i)
-
-    @ti.kernel
-    def renumber_in_cell_order(self):
-        for k in range(self.state.active[None]):
-            self.gather_moved(k)
-        for k in range(self.state.active[None]):
-            self.place_moved(k, True)
-
-    @ti.kernel
-    def undo_renumbering(self):
-        for k in range(self.state.active[None]):
-            self.place_moved(k, False)
-
-    @ti.kernel
-    def list_all_neighbours(self):
-        for i in range(self.state.active[None]):
-            if ti.static(self.renumbers):
-                self.list_upper_neighbours(i)
-            else:
-                self.list_neighbours(i)
-
-    @ti.kernel
-    def commit_lists(self):
-        for i in range(self.state.active[None]):
-            self.commit_list(i)
-        self.skin_used[None] = 0.0
-        self.rebuild_count[None] += 1
-
-    def rebuild_parallel(self) -> None:
-        """The rebuild as parallel kernels (large beds)."""
-        self.size_cells_kernel()
-        self.bin_spheres()
-        self.prefix_sum_kernel()
-        self.place_spheres()
-        if self.renumbers:
-            self.renumber_in_cell_order()
-        self.list_all_neighbours()
-        if self.overflow_needed[None] == 0:
-            self.commit_lists()
-        elif self.renumbers:
-            self.undo_renumbering()
+    @ti.func
+    def update_listed_pairs(self, i, interact: ti.template(), sphere, clock):
+        """For each listed pair (i, j > i): spring = interact(sphere, i, j, spring,
+        clock), ``sphere`` what interact needs of sphere i, read once."""
+        for k in range(self.neighbour_count[i]):
+            self.springs[i, k] = interact(sphere, i, self.neighbours[i, k], self.springs[i, k], clock)
 
     # ------------------------------------------------------------ host helpers
     def pairs(self):
-        """numpy (M, 2) array of the listed pairs (i < j) and their springs (M, 3)."""
-        import numpy as np
-
+        """numpy (M, 2) array of the listed pairs (i < j, slots) and their springs (M, 3)."""
         active = self.state.active_count
         counts = self.neighbour_count.to_numpy()[:active]
         nb = self.neighbours.to_numpy()[:active]
@@ -493,6 +462,48 @@ class NeighbourGrid:
         mask = np.arange(self.capacity)[None, :] < counts[:, None]
         i = np.nonzero(mask)[0]
         return np.stack([i, nb[mask]], axis=1), sp[mask]
+
+    def permute(self, order: np.ndarray) -> None:
+        """Move the sphere in slot order[k] to slot k, for the active slots: every
+        carried field and build record, and the lists renumbered with each pair's
+        spring (negated when the pair's order flips, since a spring is stored for the
+        pair seen from its first sphere)."""
+        n = self.state.active_count
+        new_slot = np.empty(n, dtype=np.int64)
+        new_slot[order] = np.arange(n)
+        pairs, springs = self.pairs()
+        a, b = new_slot[pairs[:, 0]], new_slot[pairs[:, 1]]
+        springs[a > b] *= -1.0
+        first, second = np.minimum(a, b), np.maximum(a, b)
+        by_first = np.lexsort((second, first))
+        first, second, springs = first[by_first], second[by_first], springs[by_first]
+        counts = np.bincount(first, minlength=self.state.count)
+        if counts.max(initial=0) > self.capacity:
+            raise self.capacity_error(int(counts.max()))
+        rank = np.arange(len(first)) - (np.cumsum(counts) - counts)[first]
+        neighbours = np.zeros((self.state.count, self.capacity), dtype=np.int32)
+        pair_springs = np.zeros((self.state.count, self.capacity, 3), dtype=springs.dtype)
+        neighbours[first, rank] = second
+        pair_springs[first, rank] = springs
+        for f in self.carried_fields + self.build_records:
+            values = f.to_numpy()
+            values[:n] = values[:n][order]
+            f.from_numpy(values)
+        self.neighbour_count.from_numpy(counts.astype(np.int32))
+        self.neighbours.from_numpy(neighbours)
+        self.springs.from_numpy(pair_springs)
+
+    def raise_on_overflow(self) -> None:
+        needed = self.overflow()
+        if needed:
+            raise self.capacity_error(needed)
+
+    def capacity_error(self, needed: int) -> CapacityError:
+        suggestion = int(needed * 1.5) + 1
+        return CapacityError(
+            f"a sphere has {needed} neighbours within reach but the neighbour list holds "
+            f"{self.capacity}; set contact.neighbour_capacity = {suggestion} in the case "
+            f"(or --set contact.neighbour_capacity={suggestion})")
 
 
 def estimate_capacity(radii_by_species_over_time, skin_fraction: float) -> int:

@@ -95,8 +95,10 @@ class StabilityGuard:
                 "likely cause: spheres created overlapping (explicit particles) or a load the contact stiffness "
                 "cannot carry; check the initial positions and materials, or lower time.rayleigh_fraction")
 
-    def check(self, snapshot: dict, measures: dict, time: float, step: int, dt: float, rayleigh_time: float) -> None:
-        when = f"at t = {time:.6g} s (step {step})"
+    def check(self, snapshot: dict, measures: dict, when: str, dt: float, rayleigh_time: float) -> None:
+        """Raise StabilityError on the first check that fails; ``when`` names the
+        moment in the message (e.g. "soaking time 0.5 s, step 1230")."""
+        when = f"at {when}"
         for name in ("x", "v", "omega", "radius"):
             bad = ~np.isfinite(snapshot[name]).reshape(len(snapshot[name]), -1).all(axis=1)
             if bad.any():
@@ -118,3 +120,19 @@ class StabilityGuard:
             raise StabilityError(f"{when}: kinetic energy {measures['kinetic_energy']:.3g} J exceeds {ENERGY_GROWTH:g}x "
                                  f"what the bed can gain from gravity and its start ({limit:.3g} J): energy is growing "
                                  f"without bound; {self.advice(dt, rayleigh_time)}")
+
+
+class StabilityCheck:
+    """The guard as an operation of the soak (simulation.py): checks each sample."""
+
+    def __init__(self, trigger, case, snapshot: dict):
+        self.trigger = trigger
+        self.case = case
+        self.guard = StabilityGuard(case, snapshot)
+
+    def write(self, sample) -> None:
+        self.guard.check(sample.snapshot, sample.measures, f"soaking time {sample.time:.6g} s (step {sample.step})",
+                         sample.dt, self.case.rayleigh_time(sample.time))
+
+    def close(self) -> None:
+        pass

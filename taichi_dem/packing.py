@@ -117,3 +117,61 @@ def kinetic_energy(snapshot: dict) -> float:
     trans = 0.5 * np.sum(m * np.einsum("ij,ij->i", snapshot["v"], snapshot["v"]))
     rot = 0.5 * np.sum(sphere_inertia_host(m, r) * np.einsum("ij,ij->i", snapshot["omega"], snapshot["omega"]))
     return float(trans + rot)
+
+
+def generate_group(engine, case, group: list[int], rng: np.random.Generator) -> None:
+    """Add the spheres of the species in ``group`` (indices), interleaved at random,
+    dry and at rest, above the bed already there (or on the floor), and evaluate the
+    loads of the new state."""
+    species = np.concatenate([np.full(case.species[s].count, s, dtype=np.int32) for s in group])
+    rng.shuffle(species)
+    radius = np.array([case.species[s].radius for s in species])
+    state = engine.state
+    if state.active_count:
+        old = state.snapshot()
+        floor = float(np.max(old["x"][:, 2] + old["radius"]))
+        existing_x, existing_r = old["x"], old["radius"]
+    else:
+        floor = float(case.box.lower[2])
+        existing_x = existing_r = None
+    lower, upper = generation_region(case, radius, floor)
+    x = random_positions(radius, lower, upper, rng, existing_x, existing_r)
+    state.append(x, radius, dry_mass(case, species, radius), species)
+    engine.spheres_moved()
+    engine.compute_loads()
+
+
+def dry_mass(case, species: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Mass (kg) of dry spheres of the given species and radii."""
+    density = np.array([case.materials[case.species[s].material].density for s in species])
+    return density * 4.0 / 3.0 * math.pi * radius ** 3
+
+
+def settle(engine, case, dt: float, on_check=None) -> tuple[float, float]:
+    """Step with swelling off until the kinetic energy criterion holds (module
+    docstring), checking stability at each check; ``on_check(elapsed)`` after each.
+    Returns (simulated time taken, kinetic energy at rest)."""
+    from .guard import StabilityGuard, measure
+
+    prep = case.preparation
+    chunk = max(1, int(round(prep.check_interval / dt)))
+    elapsed = 0.0
+    snap = engine.state.snapshot()
+    guard = StabilityGuard(case, snap)
+    scale = rest_energy_scale(snap["mass"], snap["radius"], case.gravity)
+    while True:
+        engine.advance(chunk, 0.0, dt, False)
+        elapsed += chunk * dt
+        if on_check is not None:
+            on_check(chunk * dt)
+        snap = engine.state.snapshot()
+        ke = translational_kinetic_energy(snap)
+        guard.check(snap, measure(snap, engine.contacts(snap), case.box), f"settling time {elapsed:.6g} s",
+                    dt, case.rayleigh_time(0.0))
+        if elapsed >= prep.min_time and ke < prep.rest_kinetic_energy_ratio * scale:
+            return elapsed, ke
+        if elapsed >= prep.max_time:
+            raise UserError(
+                f"the bed did not come to rest within preparation.max_time = {prep.max_time:g} s: kinetic "
+                f"energy {ke:.3g} J is {ke / scale:.3g} of M|g|d, above preparation.rest_kinetic_energy_ratio = "
+                f"{prep.rest_kinetic_energy_ratio:g}; raise preparation.max_time or the ratio")

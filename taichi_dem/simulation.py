@@ -1,20 +1,24 @@
-"""The Simulation: owns the engine (device state and step kernels), prepares the bed,
-soaks it, and runs the scheduled writers and the stability guard.
+"""The Simulation: the state (the engine and its device fields) and the operations
+that observe it (writers and checks, each with a trigger: schedule.py).
 
 Order of work in :meth:`Simulation.run`:
-  1. prepare the bed if not done (generate, settle; explicit particles: load);
-  2. write the resolved case and run.json; write the t = 0 frame and table rows;
-  3. per output interval: advance the steps (engine: kick, drift, grow, walls,
-     rebuild if the skin is used up, pair forces, kick), then measure the bed, check
-     stability, and write the frame, diagnostics and indices;
-  4. mark the run complete and draw the default renders and plots.
+  1. prepare the bed if not done (packing.py: generate and settle; explicit
+     particles: load);
+  2. open the run folder (the resolved case, run.json, run.log) and make the case's
+     operations: the stability check, the frame series, diagnostics, indices and the
+     run status, in that order;
+  3. at t = 0 and at each later time some operation's trigger fires: advance the steps
+     to it (engine.py lists a step's phases), take one sample of the bed (snapshot,
+     overlapping pairs, measures) and hand it to each operation that fires then, in
+     order;
+  4. close the operations and mark the run complete.
 A failure (instability, overflow, interrupt) marks run.json failed with its message;
-everything already written stays.
+everything already written stays.  Renders and plots are the run command's
+(commands/run.py), drawn from the finished folder.
 """
 from __future__ import annotations
 
 import logging
-import math
 import sys
 import time as wallclock
 from pathlib import Path
@@ -43,7 +47,7 @@ class Simulation:
         self.prepared = False
         self.preparation_time = 0.0  # simulated settling time (s)
         self.rng = np.random.default_rng(self.case.seed)
-        self._guard = None
+        self.operations: list = []
         if self.case.preparation.method == "explicit":
             self._load_explicit()  # nothing to prepare: the bed is given
             self.prepared = True
@@ -55,7 +59,10 @@ class Simulation:
     # ------------------------------------------------------------ preparation
     def prepare(self, frame_writer=None) -> None:
         """Make the bed: generation and settling (swelling off), or load explicit
-        particles.  The soaking clock is 0 afterwards."""
+        particles.  The soaking clock is 0 afterwards.  ``frame_writer`` (a writer)
+        gets the bed after each generation and each settling."""
+        from .packing import generate_group, settle
+
         case = self.case
         if case.preparation.method == "explicit":
             self._load_explicit()  # back to the given particles
@@ -64,15 +71,27 @@ class Simulation:
                       else [[case.species_index(name)] for name in case.preparation.order])
             self.engine.forget_spheres()
             for group in groups:
-                self._generate_group(group)
-                if frame_writer is not None:
-                    frame_writer.write(self.preparation_time, self.engine.state.snapshot())
-                self._settle(frame_writer)
+                generate_group(self.engine, case, group, self.rng)
+                self._write_preparation_frame(frame_writer)
+                elapsed, ke = settle(self.engine, case, self.dt, self._count_preparation)
+                log.info("settled in %.3f s of simulated time (kinetic energy %.3g J)", elapsed, ke)
+                self._write_preparation_frame(frame_writer)
         self.time = 0.0
         self.step_count = 0
         self.prepared = True
 
+    def _write_preparation_frame(self, frame_writer) -> None:
+        from .schedule import Sample
+
+        if frame_writer is not None:
+            frame_writer.write(Sample(self.preparation_time, 0, self.dt, self.engine.state.snapshot()))
+
+    def _count_preparation(self, simulated: float) -> None:
+        self.preparation_time += simulated
+
     def _load_explicit(self) -> None:
+        from .packing import dry_mass
+
         case = self.case
         parts = case.preparation.particles
         species = np.array([case.species_index(p.species) for p in parts], dtype=np.int32)
@@ -84,66 +103,10 @@ class Simulation:
             raise UserError(f"preparation.particles[{k}].x = {x[k].tolist()} lies outside the box "
                             f"{lower.tolist()} to {upper.tolist()}")
         radius = np.array([case.species[s].radius for s in species])
-        mass = self._dry_mass(species, radius)
+        mass = dry_mass(case, species, radius)
         self.engine.load(x, np.array([p.v for p in parts], float), np.array([p.omega for p in parts], float),
                          radius, radius, mass, mass, species)
         self.engine.compute_loads()
-
-    def _dry_mass(self, species, radius):
-        density = np.array([self.case.materials[self.case.species[s].material].density for s in species])
-        return density * 4.0 / 3.0 * math.pi * radius ** 3
-
-    def _generate_group(self, group: list[int]) -> None:
-        from .packing import generation_region, random_positions
-
-        case = self.case
-        species = np.concatenate([np.full(case.species[s].count, s, dtype=np.int32) for s in group])
-        self.rng.shuffle(species)
-        radius = np.array([case.species[s].radius for s in species])
-        state = self.engine.state
-        n_old = state.active_count
-        if n_old:
-            old = state.snapshot()
-            floor = float(np.max(old["x"][:, 2] + old["radius"]))
-            existing_x, existing_r = old["x"], old["radius"]
-        else:
-            floor = float(case.box.lower[2])
-            existing_x = existing_r = None
-        lower, upper = generation_region(case, radius, floor)
-        x = random_positions(radius, lower, upper, self.rng, existing_x, existing_r)
-        state.append(x, radius, self._dry_mass(species, radius), species)
-        self.engine.grid.skin_used[None] = 1e300
-        self.engine.compute_loads()
-
-    def _settle(self, frame_writer=None) -> None:
-        """Run with swelling off until the kinetic energy criterion holds (packing.py)."""
-        from .guard import StabilityGuard, measure
-        from .packing import rest_energy_scale, translational_kinetic_energy
-
-        prep = self.case.preparation
-        chunk = max(1, int(round(prep.check_interval / self.dt)))
-        elapsed = 0.0
-        snap = self.engine.state.snapshot()
-        guard = StabilityGuard(self.case, snap)
-        scale = rest_energy_scale(snap["mass"], snap["radius"], self.case.gravity)
-        while True:
-            self.engine.advance(chunk, 0.0, self.dt, False)
-            elapsed += chunk * self.dt
-            self.preparation_time += chunk * self.dt
-            snap = self.engine.state.snapshot()
-            ke = translational_kinetic_energy(snap)
-            guard.check(snap, measure(snap, self.engine.contacts(snap), self.case.box), -1.0, 0, self.dt,
-                        self.case.rayleigh_time(0.0))
-            if elapsed >= prep.min_time and ke < prep.rest_kinetic_energy_ratio * scale:
-                break
-            if elapsed >= prep.max_time:
-                raise UserError(
-                    f"the bed did not come to rest within preparation.max_time = {prep.max_time:g} s: kinetic "
-                    f"energy {ke:.3g} J is {ke / scale:.3g} of M|g|d, above preparation.rest_kinetic_energy_ratio = "
-                    f"{prep.rest_kinetic_energy_ratio:g}; raise preparation.max_time or the ratio")
-        log.info("settled in %.3f s of simulated time (kinetic energy %.3g J)", elapsed, ke)
-        if frame_writer is not None:
-            frame_writer.write(self.preparation_time, snap)
 
     # ------------------------------------------------------------ soaking
     def step(self, n: int = 1) -> None:
@@ -159,7 +122,7 @@ class Simulation:
         as a CSV that a case loads with ``preparation.method = "explicit"`` and
         ``preparation.file``: a settled bed to soak again under other settings.
         Radii are the species' dry radii on loading, so save a bed before soaking."""
-        from .config import write_particle_csv
+        from .io.particles import write_particle_csv
 
         write_particle_csv(path, self.engine.state.snapshot(), [s.name for s in self.case.species])
 
@@ -174,6 +137,15 @@ class Simulation:
         if not self.case.time.follow_rayleigh:
             return self.dt
         return self.case.time_step() * self.case.rayleigh_time(self.time) / self.case.rayleigh_time(0.0)
+
+    def sample(self):
+        """The bed now, for the operations: snapshot, overlapping pairs, measures."""
+        from .guard import measure
+        from .schedule import Sample
+
+        snap = self.engine.state.snapshot()
+        contacts = self.engine.contacts(snap)
+        return Sample(self.time, self.step_count, self.dt, snap, contacts, measure(snap, contacts, self.case.box))
 
     # ------------------------------------------------------------ the full run
     def meta(self, status: str = "running", message: str = "", frames: int = 0) -> dict:
@@ -193,100 +165,97 @@ class Simulation:
             "frames": frames,
         }
 
+    def default_operations(self, out: Path, status) -> list:
+        """The case's operations on the output grid: the stability check first (a
+        blow-up stops the run before it is written), then the writers, run.json last."""
+        from .guard import StabilityCheck
+        from .io.run_folder import PVD_NAME
+        from .io.writers import DiagnosticsWriter, FrameWriter, index_writer_or_none
+        from .schedule import Every
+
+        every = Every(self.case.time.output_interval)
+        ops = [StabilityCheck(every, self.case, self.engine.state.snapshot())]
+        if self.case.output.vtk:
+            ops.append(FrameWriter(every, out / PVD_NAME))
+        ops.append(DiagnosticsWriter(every, out / "diagnostics.csv"))
+        ops.append(index_writer_or_none(every, out / "indices.csv", status.meta))
+        ops.append(status)
+        return [op for op in ops if op is not None]
+
     def run(self, out_dir=None, progress: bool | None = None) -> Path:
         """Prepare (if needed) and soak to time.soak, writing the run folder
         (default runs/<case name>/).  Returns the folder."""
-        from .guard import StabilityGuard, measure
-        from .io.run_folder import META_NAME, PVD_NAME, write_json_atomic
-        from .io.writers import DiagnosticsWriter, FrameWriter, index_writer_or_none
-        from .schedule import Every, steps_between
-
-        import tomli_w
+        from .io.writers import RunStatusWriter
 
         case = self.case
         out = Path(out_dir) if out_dir else Path("runs") / case.name
         out.mkdir(parents=True, exist_ok=True)
-        handler = logging.FileHandler(out / "run.log", mode="w")
-        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
-        log.addHandler(handler)
-        log.setLevel(logging.INFO)
-        (out / "case.toml").write_text(tomli_w.dumps(case.to_dict()))
-        meta = self.meta()
-        write_json_atomic(out / META_NAME, meta)
-        frames = 0
-        writers = []
+        handler = _open_log(out / "run.log")
+        status = RunStatusWriter(None, out, self.meta())
         try:
-            log.info("case %s: %d spheres, dt = %.4g s, mode %s", case.name, case.particle_count(), self.dt,
-                     self.engine.mode)
-            if not self.prepared:
-                prep_writer = FrameWriter(out / "preparation.pvd", stem="preparation",
-                                          frame_dir="preparation") if case.output.preparation_frames else None
-                started = wallclock.perf_counter()
-                self.prepare(prep_writer)
-                log.info("prepared in %.2f s wall time", wallclock.perf_counter() - started)
-            writers = [DiagnosticsWriter(out / "diagnostics.csv")]
-            if case.output.vtk:
-                writers.insert(0, FrameWriter(out / PVD_NAME))
-            index_writer = index_writer_or_none(out / "indices.csv", meta)
-            if index_writer is not None:
-                writers.append(index_writer)
-            snap = self.engine.state.snapshot()
-            self._guard = StabilityGuard(case, snap)
-            times = Every(case.time.output_interval).times(case.time.soak)
-            bar = _Progress(case.time.soak, enabled=progress)
-            started = wallclock.perf_counter()
-            for k, target in enumerate(times):
-                if k > 0:
-                    dt = self.current_time_step()
-                    self.dt = dt
-                    self.step(steps_between(self.time, target, dt))
-                snap = self.engine.state.snapshot()
-                contacts = self.engine.contacts(snap)
-                measures = measure(snap, contacts, case.box)
-                self._guard.check(snap, measures, self.time, self.step_count, self.dt,
-                                  case.rayleigh_time(self.time))
-                row = {"t": self.time, "step": self.step_count, "dt": self.dt, **measures, "contacts": contacts}
-                for w in writers:
-                    w.write(self.time, snap, row)
-                frames += 1
-                meta["frames"] = frames
-                write_json_atomic(out / META_NAME, meta)
-                bar.update(self.time, self.step_count, wallclock.perf_counter() - started)
-            bar.close()
-            wall = wallclock.perf_counter() - started
+            self._write_case(out)
+            self._prepare_for_run(out)
+            self.operations = self.default_operations(out, status)
+            wall = self._soak(_Progress(case.time.soak, enabled=progress))
             log.info("soaked %.4g s in %d steps, %.2f s wall time (%.3g particle-steps/s), %d rebuilds",
                      self.time, self.step_count, wall, self.step_count * case.particle_count() / max(wall, 1e-9),
                      int(self.engine.grid.rebuild_count[None]))
-            meta.update(status="complete", wall_time=wall)
-            write_json_atomic(out / META_NAME, meta)
+            status.finish("complete", wall_time=wall)
         except BaseException as exc:
-            meta.update(status="failed", message=str(exc) or type(exc).__name__)
-            write_json_atomic(out / META_NAME, meta)
-            log.error("run failed: %s", meta["message"])
+            status.finish("failed", message=str(exc) or type(exc).__name__)
+            log.error("run failed: %s", status.meta["message"])
             raise
         finally:
-            for w in writers:
-                w.close()
+            for op in self.operations:
+                op.close()
             log.removeHandler(handler)
             handler.close()
-        self._draw(out)
         return out
 
-    def _draw(self, out: Path) -> None:
-        """Default renders and plots; a failure here is logged, never fatal."""
-        from .render.plots import plot_run
-        from .render.snapshots import render_defaults
+    def _write_case(self, out: Path) -> None:
+        import tomli_w
 
-        jobs = []
-        if self.case.output.renders and self.case.output.vtk:
-            jobs.append(render_defaults)
-        if self.case.output.plots:
-            jobs.append(plot_run)
-        for draw in jobs:
-            try:
-                draw(out)
-            except Exception as exc:  # drawing must not lose a finished run
-                print(f"taichi-dem: warning: {draw.__name__} failed: {exc}", file=sys.stderr)
+        (out / "case.toml").write_text(tomli_w.dumps(self.case.to_dict()))
+        log.info("case %s: %d spheres, dt = %.4g s, mode %s", self.case.name, self.case.particle_count(), self.dt,
+                 self.engine.mode)
+
+    def _prepare_for_run(self, out: Path) -> None:
+        from .io.writers import FrameWriter
+
+        if self.prepared:
+            return
+        frames = (FrameWriter(None, out / "preparation.pvd", stem="preparation", frame_dir="preparation")
+                  if self.case.output.preparation_frames else None)
+        started = wallclock.perf_counter()
+        self.prepare(frames)
+        log.info("prepared in %.2f s wall time", wallclock.perf_counter() - started)
+
+    def _soak(self, bar) -> float:
+        """Step from output time to output time, handing each sample to the operations
+        that fire; returns the wall time."""
+        from .schedule import merged_times, steps_between
+
+        end = self.case.time.soak
+        started = wallclock.perf_counter()
+        for k, target in enumerate(merged_times([op.trigger for op in self.operations if op.trigger], end)):
+            if k > 0:
+                self.dt = self.current_time_step()
+                self.step(steps_between(self.time, target, self.dt))
+            due = [op for op in self.operations if op.trigger is None or op.trigger.fires(target, end)]
+            sample = self.sample()
+            for op in due:
+                op.write(sample)
+            bar.update(self.time, self.step_count, wallclock.perf_counter() - started)
+        bar.close()
+        return wallclock.perf_counter() - started
+
+
+def _open_log(path: Path) -> logging.Handler:
+    handler = logging.FileHandler(path, mode="w")
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    return handler
 
 
 class _Progress:

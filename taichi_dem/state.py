@@ -26,7 +26,7 @@ class ParticleState:
         self.inertia = ti.field(dtype)
         self.species = ti.field(ti.i32)
         # The sphere's id (0-based, fixed for the run) held in each slot: slots are
-        # renumbered in cell order (Engine.spatial_sort); snapshots are in id order.
+        # renumbered in cell order (grid.py); snapshots are in id order.
         self.ident = ti.field(ti.i32)
         # What a contact reads of its partner j sits together (one record per sphere),
         # and so do the loads a contact writes.
@@ -36,6 +36,8 @@ class ParticleState:
         # Spheres 0..active-1 take part; the rest wait (a layered bed adds its upper
         # layers later without a new state).
         self.active = alloc.field(ti.i32)
+        # What a sphere carries when it moves to another slot (a renumbering).
+        self.carried_fields = [getattr(self, name) for name in self.PER_SPHERE]
 
     def initialise(self) -> None:
         self.active[None] = self.count
@@ -86,7 +88,7 @@ class ParticleState:
     def active_count(self) -> int:
         return int(self.active[None])
 
-    # Per-sphere fields a renumbering permutes (Engine.spatial_sort).
+    # Per-sphere fields a renumbering permutes (grid.py).
     PER_SPHERE = ("x", "v", "omega", "force", "torque", "radius", "dry_radius", "dry_mass", "mass", "inertia",
                   "species", "ident")
 

@@ -4,12 +4,18 @@ A wall is a plane of the box (``x-`` is the plane x = lower.x, facing +x).  It h
 infinite mass and radius: R* = r, m* = m, and the wall's material gives Y*, G*,
 restitution and friction.  The overlap is d = r - (distance from centre to plane);
 the normal points from the wall into the box.
+
+The walls own their tangential springs (one per sphere and wall slot) and their
+neighbour list: bit s of ``near[i]`` is set when wall slot s was within r + 2 skin of
+sphere i at the last build of the pair lists.  Walls act before the rebuild test in a
+step, so the margin is twice the pairs': a sphere moves at most skin / 2 before the
+test fires, plus one step's travel.  Until the first build every wall is listed.
 """
 
 import taichi as ti
 
 from .config import WALL_NAMES
-from .contact import history
+from .contact import geometry, history
 
 
 def wall_planes(box) -> list[tuple[int, int, int, float]]:
@@ -27,15 +33,27 @@ def wall_planes(box) -> list[tuple[int, int, int, float]]:
 
 @ti.data_oriented
 class Walls:
-    def __init__(self, planes, contact, state, springs, near=None):
-        self.planes = planes  # wall_planes(box)
+    def __init__(self, box, contact, state, alloc, listed: bool = True):
+        self.planes = tuple(wall_planes(box))
         self.contact = contact
         self.state = state
-        self.springs = springs  # (N, 6) vector field: one tangential spring per wall slot
-        # near: the grid's wall list (bit per wall slot, set at each build); None
-        # checks every wall every step.
-        self.near = near
-        self.listed_only = near is not None
+        self.springs = alloc.vector(3, float, (state.count, len(WALL_NAMES)))
+        self.near = alloc.field(ti.i32, state.count)
+        # listed: check only the walls listed at the build (contact.skip_far_walls);
+        # otherwise every wall every step.
+        self.listed_only = listed
+        # What a sphere keeps in its slot from build to build (a renumbering moves it),
+        # and what a build records per slot.
+        self.carried_fields = [self.springs]
+        self.build_records = [self.near]
+
+    def initialise(self) -> None:
+        self.forget()
+
+    def forget(self) -> None:
+        """No wall history, and every wall listed until the next build."""
+        self.springs.fill(0.0)
+        self.near.fill(-1)
 
     @ti.func
     def add_wall_forces(self, i, dt):
@@ -47,24 +65,29 @@ class Walls:
         for p in ti.static(self.planes):
             slot, axis, sign, plane = ti.static(p)
             if (listed >> slot) & 1:
-                x = self.state.x[i]
                 r = self.state.radius[i]
-                distance = sign * (x[axis] - plane)
-                overlap = r - distance
+                overlap, n = geometry.wall_overlap(self.state.x[i], r, axis, sign, plane)
                 if overlap > 0:
-                    n = ti.Vector([0.0, 0.0, 0.0])
-                    n[axis] = 1.0 * sign
-                    s = self.state.species[i]
-                    m = self.state.mass[i]
-                    zero = ti.Vector([0.0, 0.0, 0.0])
-                    force, f_t, arm_i, arm_j, spring = self.contact.force(
-                        overlap, n, self.state.v[i], self.state.omega[i], zero, r, r,
-                        r, m, self.contact.wall_youngs[s], self.contact.wall_shear[s],
-                        self.contact.wall_damping_normal[s], self.contact.wall_damping_tangential[s],
-                        self.contact.wall_friction[s],
+                    pair = self.contact.sphere_wall(self.state.species[i], r, self.state.mass[i])
+                    force, f_t, arm_i, _arm_wall, spring = self.contact.force(
+                        overlap, n, self.state.v[i], self.state.omega[i], ti.Vector([0.0, 0.0, 0.0]), pair,
                         self.springs[i, slot], dt)
                     self.springs[i, slot] = spring
                     self.state.force[i] += force
                     self.state.torque[i] += -arm_i * n.cross(f_t)
                 else:
                     self.springs[i, slot] = history.separated_spring()
+
+    @ti.func
+    def list_near_walls(self, i, skin):
+        """List the walls within r + 2 skin of sphere i; a far wall's spring is zero
+        (it is not touched)."""
+        near = 0
+        reach = self.state.radius[i] + 2.0 * skin
+        for p in ti.static(self.planes):
+            slot, axis, sign, plane = ti.static(p)
+            if sign * (self.state.x[i][axis] - plane) < reach:
+                near |= 1 << slot
+            else:
+                self.springs[i, slot] = ti.Vector([0.0, 0.0, 0.0])
+        self.near[i] = near

@@ -6,7 +6,8 @@ import pytest
 
 import taichi_dem
 from builders import generated_case
-from taichi_dem.config import load_case, rayleigh_time, Material
+from taichi_dem.config import load_case, Material
+from taichi_dem.physics import rayleigh_time
 from taichi_dem.errors import CaseError
 
 CASES = Path(__file__).resolve().parents[1] / "cases"

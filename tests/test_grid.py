@@ -107,7 +107,7 @@ def test_contact_history_is_carried_across_a_rebuild():
     before = springs_by_pair(sim)
     assert np.linalg.norm(before[(0, 1)]) > 0
     rebuilds = sim.engine.grid.rebuild_count[None]
-    sim.engine.grid.skin_used[None] = 1e300  # force the next step to rebuild
+    sim.engine.spheres_moved()  # force the next step to rebuild
     sim.engine.compute_loads()
     assert sim.engine.grid.rebuild_count[None] == rebuilds + 1
     after = springs_by_pair(sim)

@@ -38,10 +38,11 @@ def real_fields(engine) -> list:
     grid, contact = engine.grid, engine.contact
     fields = [getattr(engine.state, n) for n in ("x", "v", "omega", "force", "torque", "radius", "dry_radius",
                                                  "dry_mass", "mass", "inertia")]
-    fields += [grid.springs, grid.new_springs, grid.wall_springs, grid.x_at_build, grid.r_at_build,
+    fields += [grid.springs, grid.new_springs, engine.walls.springs, grid.x_at_build, grid.r_at_build,
                grid.cell_size, grid.skin, grid.skin_used]
     fields += [getattr(contact, name) for name in contact._tables]
-    fields += [engine.swelling.rate, engine.swelling.radius_factor, engine.swelling.volume_factor]
+    fields += [engine.swelling.rate, engine.swelling.radius_factor, engine.swelling.volume_factor,
+               engine.swelling.cube_minus_one, engine.swelling.mass_alpha, engine.swelling.mass_beta]
     return fields
 
 

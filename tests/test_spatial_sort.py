@@ -129,7 +129,7 @@ def test_dense_builds_carry_a_flipped_sticking_pair_spring():
             if grid == "dense" and k == 4:  # mid-contact: swap the slots on the host, so that
                 sim.engine.renumber(np.array([1, 0]))  # the next build must flip the pair back
                 assert sim.engine.state.ids().tolist() == [0, 1]
-            sim.engine.grid.skin_used[None] = 1e300  # rebuild at the next step
+            sim.engine.spheres_moved()  # rebuild at the next step
             sim.step(10)
         if grid == "dense":
             assert sim.engine.state.ids().tolist() == [1, 0]

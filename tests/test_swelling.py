@@ -6,7 +6,7 @@ import pytest
 
 import taichi_dem
 from builders import SAP, explicit_case, mass_of, sphere
-from taichi_dem.swelling import mass_for, radius_factor
+from taichi_dem.physics import mass_for, radius_factor
 
 
 def test_radius_law_matches_the_study_growth_factors():

@@ -26,7 +26,7 @@ def soak(bed, skip: bool, mode: str, steps: int = 50) -> dict:
     sim = taichi_dem.Simulation(taichi_dem.load_case(case))
     sim.step(steps)
     out = dict(sim.particles())
-    out["near"] = sim.engine.grid.wall_near.to_numpy()[np.argsort(sim.engine.state.ids())]
+    out["near"] = sim.engine.walls.near.to_numpy()[np.argsort(sim.engine.state.ids())]
     sim.close()
     return out
 
@@ -52,7 +52,7 @@ def test_a_sphere_lists_only_the_walls_within_reach():
     case = explicit_case(particles, material=SAP, wall_material=WALL, walls=["x-", "x+", "y-", "y+", "z-"])
     sim = taichi_dem.Simulation(taichi_dem.load_case(case))
     sim.step(1)
-    near = sim.engine.grid.wall_near.to_numpy()[np.argsort(sim.engine.state.ids())]
+    near = sim.engine.walls.near.to_numpy()[np.argsort(sim.engine.state.ids())]
     names = ["x-", "x+", "y-", "y+", "z-", "z+"]
     listed = [{names[s] for s in range(6) if near[k] >> s & 1} for k in range(3)]
     assert listed == [{"z-"}, set(), {"x-"}]

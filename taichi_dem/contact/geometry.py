@@ -1,7 +1,6 @@
-"""Contact geometry: effective radius and mass, lever arms, relative velocity.
-
-Computed once per pair (or sphere-wall contact) and shared by every slot.
-"""
+"""Contact geometry, computed once per pair or sphere-wall contact and shared by every
+slot: overlap and normal, effective radius and mass, lever arms, and the relative
+velocity at the contact point.  A wall is a sphere of infinite radius and mass."""
 import taichi as ti
 
 
@@ -10,6 +9,34 @@ def effective(a, b):
     """Harmonic combination a b / (a + b): effective radius R* or mass m*.
     A wall enters as b = infinity, done by the caller (R* = r, m* = m)."""
     return a * b / (a + b)
+
+
+@ti.func
+def sphere_overlap(offset, reach):
+    """(is_touching, overlap d = (r_i + r_j) - |x_i - x_j| (m), unit normal n from j to
+    i) of two spheres whose centres are ``offset`` = x_i - x_j apart and whose radii sum
+    to ``reach``.  Coincident centres count as not touching (no normal exists).  The
+    root is taken only for touching pairs."""
+    distance_sqr = offset.norm_sqr()
+    is_touching = distance_sqr < reach * reach and distance_sqr > 0
+    overlap = 0.0
+    normal = ti.Vector([0.0, 0.0, 0.0])
+    if is_touching:
+        distance = ti.sqrt(distance_sqr)
+        overlap = reach - distance
+        normal = offset * (1.0 / distance)
+    return is_touching, overlap, normal
+
+
+@ti.func
+def wall_overlap(position, radius, axis: ti.template(), sign: ti.template(), plane: ti.template()):
+    """Overlap d = r - (distance from the centre to the plane) (m) of a sphere with the
+    wall plane x[axis] = plane facing ``sign`` (+1: into +axis), and the wall's normal
+    (pointing into the box).  d <= 0 when they do not touch."""
+    overlap = radius - sign * (position[axis] - plane)
+    normal = ti.Vector([0.0, 0.0, 0.0])
+    normal[axis] = 1.0 * sign
+    return overlap, normal
 
 
 @ti.func

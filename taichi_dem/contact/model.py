@@ -56,7 +56,11 @@ def parameter_tables(case: Case) -> dict[str, np.ndarray]:
 @ti.data_oriented
 class ContactModel:
     """Hertz-Mindlin with tangential history; compile-time options from the case:
-    ``tangential`` ("history" or "increment") and ``clip_normal_force``."""
+    ``tangential`` ("history" or "increment") and ``clip_normal_force``.
+
+    A contact's parameters travel as one record (``Pair``): the two radii, the
+    effective radius R* and mass m*, and the material pair's Y*, G*, damping
+    prefactors and mu, from the tables above (a wall: R* = r, m* = m)."""
 
     def __init__(self, case: Case, alloc):
         self.store_force = case.contact.tangential == "increment"
@@ -64,28 +68,48 @@ class ContactModel:
         self._tables = parameter_tables(case)
         for name, values in self._tables.items():
             setattr(self, name, alloc.field(float, values.shape))
+        # Made here, after ti.init, so that ``float`` is the run's precision.
+        self.Pair = ti.types.struct(radius_i=float, radius_j=float, radius_eff=float, mass_eff=float,
+                                    youngs=float, shear=float, damping_normal=float, damping_tangential=float,
+                                    friction=float)
 
     def initialise(self) -> None:
         for name, values in self._tables.items():
             getattr(self, name).from_numpy(values.astype(host_real()))
 
     @ti.func
-    def force(self, overlap, normal_dir, relative_velocity, omega_i, omega_j, radius_i, radius_j,
-              radius_eff, mass_eff, youngs, shear, damping_normal, damping_tangential, friction, spring, dt):
+    def sphere_pair(self, si, sj, radius_i, radius_j, mass_i, mass_j):
+        """The record of a contact between spheres of species si and sj."""
+        return self.Pair(radius_i=radius_i, radius_j=radius_j, radius_eff=geometry.effective(radius_i, radius_j),
+                         mass_eff=geometry.effective(mass_i, mass_j), youngs=self.pair_youngs[si, sj],
+                         shear=self.pair_shear[si, sj], damping_normal=self.pair_damping_normal[si, sj],
+                         damping_tangential=self.pair_damping_tangential[si, sj],
+                         friction=self.pair_friction[si, sj])
+
+    @ti.func
+    def sphere_wall(self, s, radius, mass):
+        """The record of a contact between a sphere of species s and a wall."""
+        return self.Pair(radius_i=radius, radius_j=radius, radius_eff=radius, mass_eff=mass,
+                         youngs=self.wall_youngs[s], shear=self.wall_shear[s],
+                         damping_normal=self.wall_damping_normal[s],
+                         damping_tangential=self.wall_damping_tangential[s], friction=self.wall_friction[s])
+
+    @ti.func
+    def force(self, overlap, normal_dir, relative_velocity, omega_i, omega_j, pair, spring, dt):
         """Force on sphere i (N), the lever arms (c_i, c_j) and the advanced spring.
 
-        F_n = k_n d n - gamma_n v_n (n from j to i, v_n = (v_i - v_j).n); F_t from the
+        F_n = k_n d n - gamma_n v_n n (n from j to i, v_n = (v_i - v_j).n); F_t from the
         tangential slot, capped at mu |F_n|.  Torques (by the caller): -c n x F_t."""
-        contact_root = ti.sqrt(radius_eff * overlap)
-        k_n, k_t = normal.hertz_stiffnesses(youngs, shear, contact_root)
-        gamma_n, gamma_t = damping.damping_coefficients(damping_normal, damping_tangential, contact_root, mass_eff)
-        arm_i = geometry.lever_arm(radius_i, overlap)
-        arm_j = geometry.lever_arm(radius_j, overlap)
-        v_n = relative_velocity.dot(normal_dir)
-        normal_magnitude = k_n * overlap - gamma_n * v_n
+        contact_root = ti.sqrt(pair.radius_eff * overlap)
+        k_n, k_t = normal.hertz_stiffnesses(pair.youngs, pair.shear, contact_root)
+        gamma_n, gamma_t = damping.damping_coefficients(pair.damping_normal, pair.damping_tangential,
+                                                        contact_root, pair.mass_eff)
+        arm_i = geometry.lever_arm(pair.radius_i, overlap)
+        arm_j = geometry.lever_arm(pair.radius_j, overlap)
+        normal_magnitude = normal.normal_force(k_n, overlap, gamma_n, relative_velocity.dot(normal_dir))
         if ti.static(self.clip_normal):
             normal_magnitude = ti.max(normal_magnitude, 0.0)
         v_t = geometry.tangential_velocity(relative_velocity, omega_i, omega_j, arm_i, arm_j, normal_dir)
         f_t, new_spring = tangential.tangential_force(
-            spring, v_t, normal_dir, k_t, gamma_t, friction * ti.abs(normal_magnitude), dt, self.store_force)
+            spring, v_t, normal_dir, k_t, gamma_t, pair.friction * ti.abs(normal_magnitude), dt, self.store_force)
         return normal_magnitude * normal_dir + f_t, f_t, arm_i, arm_j, new_spring

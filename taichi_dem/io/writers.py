@@ -1,11 +1,11 @@
-"""Scheduled writers of a run folder.  A writer has ``write(time, snapshot, row)`` and
-``close()`` and never changes the simulation's state."""
+"""Scheduled writers of a run folder: operations (simulation.py) with a trigger,
+``write(sample)`` (schedule.Sample) and ``close()``; none changes the simulation."""
 from __future__ import annotations
 
 import logging
 from pathlib import Path
 
-from .run_folder import CsvLog
+from .run_folder import META_NAME, CsvLog, write_json_atomic
 from .vtk_series import PvdSeries
 
 DIAGNOSTIC_COLUMNS = ["t", "step", "dt", "kinetic_energy", "contact_count", "wall_contact_count",
@@ -15,11 +15,12 @@ DIAGNOSTIC_COLUMNS = ["t", "step", "dt", "kinetic_energy", "contact_count", "wal
 class FrameWriter:
     """The ParaView series: one .vtp frame per output time listed in a .pvd."""
 
-    def __init__(self, pvd_path: Path, stem: str = "particles", frame_dir: str = "frames"):
+    def __init__(self, trigger, pvd_path: Path, stem: str = "particles", frame_dir: str = "frames"):
+        self.trigger = trigger
         self.series = PvdSeries(pvd_path, frame_dir=frame_dir, stem=stem)
 
-    def write(self, time, snapshot, row=None):
-        self.series.append(time, snapshot)
+    def write(self, sample):
+        self.series.append(sample.time, sample.snapshot)
 
     def close(self):
         pass
@@ -28,11 +29,12 @@ class FrameWriter:
 class DiagnosticsWriter:
     """diagnostics.csv: one row of bed measures per output time."""
 
-    def __init__(self, path: Path):
+    def __init__(self, trigger, path: Path):
+        self.trigger = trigger
         self.log = CsvLog(path, DIAGNOSTIC_COLUMNS)
 
-    def write(self, time, snapshot, row):
-        self.log.append(row)
+    def write(self, sample):
+        self.log.append(sample.row())
 
     def close(self):
         self.log.close()
@@ -41,15 +43,17 @@ class DiagnosticsWriter:
 class IndexWriter:
     """indices.csv: the mixing and percolation indices (taichi_dem.analysis)."""
 
-    def __init__(self, path: Path, meta: dict):
+    def __init__(self, trigger, path: Path, meta: dict):
         from ..analysis import IndexTracker
 
+        self.trigger = trigger
         self.tracker = IndexTracker.from_meta(meta)
         self.log = CsvLog(path, columns=self.tracker.columns)
 
-    def write(self, time, snapshot, row):
-        values = self.tracker.add(time, snapshot["x"], snapshot["radius"], snapshot["mass"],
-                                  snapshot["species"], contacts=row.get("contacts"))
+    def write(self, sample):
+        s = sample.snapshot
+        values = self.tracker.add(sample.time, s["x"], s["radius"], s["mass"], s["species"],
+                                  contacts=sample.contacts)
         if values is not None:
             self.log.append(values)
 
@@ -57,9 +61,30 @@ class IndexWriter:
         self.log.close()
 
 
-def index_writer_or_none(path: Path, meta: dict):
+def index_writer_or_none(trigger, path: Path, meta: dict):
     """The index writer, or None where indices mean nothing (a single species)."""
     if len(meta["species"]) < 2:
         logging.getLogger("taichi_dem").info("one species: no mixing indices to write")
         return None
-    return IndexWriter(path, meta)
+    return IndexWriter(trigger, path, meta)
+
+
+class RunStatusWriter:
+    """run.json: the run's metadata, its frame count after each output, its status."""
+
+    def __init__(self, trigger, folder: Path, meta: dict):
+        self.trigger = trigger
+        self.path = Path(folder) / META_NAME
+        self.meta = meta
+        write_json_atomic(self.path, meta)
+
+    def write(self, sample):
+        self.meta["frames"] = self.meta.get("frames", 0) + 1
+        write_json_atomic(self.path, self.meta)
+
+    def finish(self, status: str, **fields) -> None:
+        self.meta.update(status=status, **fields)
+        write_json_atomic(self.path, self.meta)
+
+    def close(self):
+        pass

@@ -1,0 +1,112 @@
+"""The two launchers of the one step list (step.py, engine.py) against each other.
+
+A swelling bed of 300 spheres (two sizes, six walls, gravity) is soaked on the fused
+path and on the parallel one, on a dense grid (renumbered in cell order at every
+build) and on a hashed grid with host-side spatial sorting, and compared sphere by
+sphere (positions, velocities, spins) and pair by pair (listed pairs and springs).
+
+Until the first contacts the two are bit-identical (checked at 10 steps).  After
+that they differ by round-off only: the parallel pair loop adds each pair's force to
+both spheres with atomics, in the order the threads reach them, and the sums differ
+in the last bits; contacts amplify that.  Measured on this bed (2 threads), after
+300 steps: positions 0.8-1.9e-11 radii, velocities 2-5e-11 of the largest speed,
+spins 1.4e-11 of the largest spin, springs 2e-9 of the largest spring, the same
+pairs listed and the same 97 rebuilds; the differences grow about 100x per 300 steps
+(4e-9 radii at 1,000 steps).  The bounds below sit 50-100x above the measured values.
+"""
+import numpy as np
+import pytest
+
+import taichi_dem
+from builders import SAP, WALL
+from taichi_dem.packing import random_positions
+
+SPHERES = 300
+STEPS = 300
+
+
+def swelling_bed(mode: str, grid: str) -> dict:
+    rng = np.random.default_rng(5)
+    radius = np.where(np.arange(SPHERES) % 5 == 0, 3e-3, 2e-3)
+    x = random_positions(radius, [0, 0, 0], [0.04, 0.04, 0.06], rng)
+    particles = [{"species": "coarse" if r > 2.5e-3 else "fine", "x": p.tolist()} for p, r in zip(x, radius)]
+    swelling = {"law": "exponential", "rate": 2.0, "diameter_ratio": 1.5}
+    return {"name": "paths", "box": {"lower": [0, 0, 0], "upper": [0.04, 0.04, 0.1]},
+            "gravity": [0, 0, -9.81], "materials": {"sap": SAP, "wall": WALL},
+            "species": [{"name": "fine", "material": "sap", "radius": 2e-3, "swelling": swelling},
+                        {"name": "coarse", "material": "sap", "radius": 3e-3, "swelling": swelling}],
+            "preparation": {"method": "explicit", "particles": particles},
+            "time": {"soak": 1.0}, "output": {"renders": False, "plots": False},
+            "contact": {"grid": grid},
+            "execution": {"mode": mode, "spatial_sort": "on" if grid == "hashed" else "auto", "sort_interval": 50}}
+
+
+def state_of(sim) -> dict:
+    out = dict(sim.particles())
+    pairs, springs = sim.engine.pairs()
+    order = np.lexsort((pairs[:, 1], pairs[:, 0]))
+    out["pairs"], out["springs"] = pairs[order], springs[order]
+    out["rebuilds"] = int(sim.engine.grid.rebuild_count[None])
+    return out
+
+
+@pytest.fixture(scope="module", params=["dense", "hashed"])
+def both_paths(request):
+    sims = {m: taichi_dem.Simulation(taichi_dem.load_case(swelling_bed(m, request.param))) for m in ("fused", "parallel")}
+    for sim in sims.values():
+        assert sim.engine.mode in sims and sim.engine.grid_layout == request.param
+    early = {}
+    for mode, sim in sims.items():
+        sim.step(10)
+        early[mode] = state_of(sim)
+        sim.step(STEPS - 10)
+    late = {mode: state_of(sim) for mode, sim in sims.items()}
+    for sim in sims.values():
+        sim.close()
+    return early, late
+
+
+def test_the_paths_are_bit_identical_before_the_first_contacts(both_paths):
+    early, _ = both_paths
+    fused, parallel = early["fused"], early["parallel"]
+    for key in ("x", "v", "omega", "radius", "mass"):
+        np.testing.assert_array_equal(fused[key], parallel[key], err_msg=key)
+
+
+def test_the_paths_agree_to_round_off_through_contacts_rebuilds_and_renumbering(both_paths):
+    _, late = both_paths
+    fused, parallel = late["fused"], late["parallel"]
+    assert fused["rebuilds"] == parallel["rebuilds"] > 20  # the swelling used the skin up many times
+    assert len(fused["pairs"]) > 1000 and len(taichi_dem_contacts(fused)) > 300
+    np.testing.assert_array_equal(fused["radius"], parallel["radius"])
+    np.testing.assert_array_equal(fused["pairs"], parallel["pairs"])
+    r = 2e-3
+    assert np.abs(fused["x"] - parallel["x"]).max() < 1e-9 * r
+    assert np.abs(fused["v"] - parallel["v"]).max() < 1e-9 * np.abs(fused["v"]).max()
+    assert np.abs(fused["omega"] - parallel["omega"]).max() < 1e-9 * np.abs(fused["omega"]).max()
+    assert np.abs(fused["springs"] - parallel["springs"]).max() < 1e-7 * np.abs(fused["springs"]).max()
+
+
+def taichi_dem_contacts(state: dict) -> np.ndarray:
+    """Listed pairs that overlap in ``state``."""
+    p = state["pairs"]
+    d = np.linalg.norm(state["x"][p[:, 0]] - state["x"][p[:, 1]], axis=1)
+    return p[d < state["radius"][p[:, 0]] + state["radius"][p[:, 1]]]
+
+
+def test_the_step_order_is_the_documented_one():
+    """engine.py's docstring states the step; the list the launchers run is it."""
+    import re
+
+    from taichi_dem import engine as engine_module
+    from taichi_dem.step import Group
+
+    case = taichi_dem.load_case(swelling_bed("fused", "dense"))
+    sim = taichi_dem.Simulation(case)
+    names = [item.name for item in sim.engine.step_phases()]
+    documented = re.search(r"The step, in order:\n(.*?)\n(?:and|\n)", engine_module.__doc__, re.S).group(1)
+    assert names == [w for w in re.split(r"[\s\->]+", documented) if w]
+    rebuild = next(item for item in sim.engine.step_phases() if isinstance(item, Group))
+    assert rebuild.name == "rebuild_if_due" and [p.name for p in rebuild.phases][-2:] == ["list_near_walls",
+                                                                                         "finish_build"]
+    sim.close()
