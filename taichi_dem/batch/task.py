@@ -200,11 +200,11 @@ def main(argv: list[str] | None = None) -> int:
     _die_with_parent(args.parent_pid)
     from ..config import load_case
     from ..errors import UserError
-    from ..simulation import Simulation
+    from ..commands.run import run_case
 
     try:
         case = load_case(args.case, overrides=args.overrides)
-        out = Simulation(case, arch=args.arch, threads=args.threads).run(args.out, progress=False)
+        out = run_case(case, Path(args.out), arch=args.arch, threads=args.threads, progress=False)
     except UserError as exc:
         print(f"taichi-dem: error: {exc}", file=sys.stderr)
         return 2

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from .. import arguments
@@ -40,12 +41,38 @@ def refuse_earlier_run(out: Path, overwrite: bool) -> None:
 
 def run_command(args: argparse.Namespace) -> int:
     from ..config import load_case
-    from ..simulation import Simulation
 
     case = load_case(args.case, overrides=args.overrides)
     out = Path(args.out) if args.out else Path("runs") / case.name
     refuse_earlier_run(out, args.overwrite)
-    sim = Simulation(case, arch=args.arch, threads=args.threads)
-    out = sim.run(out, progress=False if args.no_progress else None)
+    out = run_case(case, out, arch=args.arch, threads=args.threads, progress=False if args.no_progress else None)
     print(f"run folder: {out}")
     return 0
+
+
+def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress: bool | None = None) -> Path:
+    """Prepare and soak a case into the run folder ``out``, then draw its default
+    renders and plots (what ``taichi-dem run`` does after checking its arguments)."""
+    from ..simulation import Simulation
+
+    out = Simulation(case, arch=arch, threads=threads).run(out, progress=progress)
+    draw_defaults(out, case)
+    return out
+
+
+def draw_defaults(out: Path, case) -> None:
+    """The run's default renders (case output.renders, with the series) and plots
+    (output.plots); a failure here is a warning, never fatal: the run is complete."""
+    from ..render.plots import plot_run
+    from ..render.snapshots import render_defaults
+
+    jobs = []
+    if case.output.renders and case.output.vtk:
+        jobs.append(render_defaults)
+    if case.output.plots:
+        jobs.append(plot_run)
+    for draw in jobs:
+        try:
+            draw(out)
+        except Exception as exc:  # drawing must not lose a finished run
+            print(f"taichi-dem: warning: {draw.__name__} failed: {exc}", file=sys.stderr)
