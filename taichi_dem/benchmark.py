@@ -113,6 +113,21 @@ def _phase_timers(engine):
             "detection": repeat(grid.rebuild_parallel)}
 
 
+def _memory(engine, arch: str) -> dict:
+    """What the bed holds: the bytes of the engine's fields (its one SNode tree, per
+    sphere and at its neighbour capacity) and, off the CPU, the card's memory in use
+    while they are alive (nvidia-smi's memory.used: every process on the card, CUDA
+    context and Taichi's memory pool included; None without nvidia-smi)."""
+    import taichi as ti
+
+    from .devices import gpu_memory_used_mib
+
+    field_bytes = int(engine.fields.builder.root._cell_size_bytes)
+    return {"taichi_arch": ti.lang.impl.current_cfg().arch.name, "neighbour_capacity": engine.capacity,
+            "field_bytes": field_bytes, "field_bytes_per_sphere": field_bytes / engine.state.active_count,
+            "device_memory_used_mib": None if arch == "cpu" else gpu_memory_used_mib()}
+
+
 def _timed(fn, *args) -> float:
     import taichi as ti
 
@@ -158,6 +173,7 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
     rebuilds = int(engine.grid.rebuild_count[None]) - rebuilds_before
     pairs = int(engine.grid.neighbour_count.to_numpy()[:n].sum())
     contacts = len(engine.contacts())
+    memory = _memory(engine, arch)
     # Phases on their own, on a copy of the state (they move spheres and springs).
     # (A dense grid's rebuild renumbers the spheres, so every per-sphere field and the
     # lists are saved and restored, not just the moving state.)
@@ -197,12 +213,14 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
         # phase_time_over_step says how far the sum is from it).
         "share_detection": detection / phases, "share_forces": forces / phases,
         "share_integration": integration / phases, "phase_time_over_step": phases / total,
-        "prepare_s": prepare_wall, "setup_s": prepare_start - built,
+        "prepare_s": prepare_wall, "setup_s": prepare_start - built, **memory,
     }
 
 
 def format_row(r: dict) -> str:
-    return (f"| {r['bed']} | {r['spheres']} | {r['mode']} | {r['threads'] or 'all'} | {r.get('precision', 'f64')} | "
+    # Off the CPU the threads column names the arch Taichi ran on.
+    threads = r["threads"] or ("all" if r.get("arch", "cpu") == "cpu" else r.get("taichi_arch", r["arch"]))
+    return (f"| {r['bed']} | {r['spheres']} | {r['mode']} | {threads} | {r.get('precision', 'f64')} | "
             f"{r['steps']} | "
             f"{r['us_per_step']:.0f} | {r['particle_steps_per_s']:.3g} | {r['ns_per_particle_step']:.0f} | "
             f"{r['rebuilds']} | {100 * r['share_detection']:.0f}% | {100 * r['share_forces']:.0f}% | "

@@ -73,7 +73,8 @@ def bench_command(args) -> int:
         args.threads = args.threads[0] if args.threads else None
         return main_single(args)
     beds = args.bed or DEFAULT_BEDS
-    threads = args.threads or sorted({1, min(2, arguments.usable_cores())})
+    # Off the CPU a thread count means nothing: one run per bed and precision.
+    threads = args.threads or (sorted({1, min(2, arguments.usable_cores())}) if args.arch == "cpu" else [None])
     results = []
     print(f"machine: {machine()}")
     print(TABLE_HEADER)
@@ -82,8 +83,8 @@ def bench_command(args) -> int:
         for t in threads:
             for precision in precisions:
                 cmd = [sys.executable, "-m", "taichi_dem.cli", "bench", "--single", "--bed", bed, "--steps",
-                       str(_steps_for(bed, args.steps)), "--mode", args.mode, "--arch", args.arch,
-                       "--threads", str(t)]
+                       str(_steps_for(bed, args.steps)), "--mode", args.mode, "--arch", args.arch]
+                cmd += ["--threads", str(t)] if t is not None else []
                 cmd += [f"--set={o}" for o in args.overrides]
                 if args.precision:
                     cmd.append(f"--set=execution.precision={precision}")
