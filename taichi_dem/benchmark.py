@@ -53,64 +53,19 @@ def lattice_case(count: int, radius: float = 2e-3, mode: str = "auto") -> dict:
 
 
 def _phase_timers(engine):
-    """Callables that run one phase ``n`` times and block until done."""
-    import taichi as ti
+    """Callables ``fn(n, dt)`` that run one part of the step ``n`` times (the step's own
+    phases, through the engine's launcher) and block until done."""
+    from .step import Group, Launcher
 
-    from . import integrator
-
-    state, grid = engine.state, engine.grid
-
-    @ti.kernel
-    def serial_integration(n: ti.i32, dt: float):
-        ti.loop_config(serialize=True)
-        for _ in range(n):
-            engine.swelling.update(1.0)
-            for i in range(state.active[None]):
-                integrator.half_kick(state, i, dt)
-                integrator.drift(state, i, dt)
-                engine.swelling.grow(state, i)
-                integrator.half_kick(state, i, dt)
-
-    @ti.kernel
-    def serial_forces(n: ti.i32, dt: float):
-        ti.loop_config(serialize=True)
-        for _ in range(n):
-            for i in range(state.active[None]):
-                engine.reset_loads(i, dt)
-            for i in range(state.active[None]):
-                engine.accumulate_pair_forces(i, dt)
-
-    @ti.kernel
-    def serial_rebuild(n: ti.i32):
-        ti.loop_config(serialize=True)
-        for _ in range(n):
-            grid.rebuild_serial()
-
-    @ti.kernel
-    def parallel_integration(dt: float):
-        engine.swelling.update(1.0)
-        for i in range(state.active[None]):
-            integrator.half_kick(state, i, dt)
-            integrator.drift(state, i, dt)
-            engine.swelling.grow(state, i)
-            integrator.half_kick(state, i, dt)
-
-    def repeat(fn):
-        def run(n, *args):
-            for _ in range(n):
-                fn(*args)
-        return run
-
-    if engine.mode == "fused":
-        return {"integration": serial_integration, "forces": serial_forces,
-                "detection": lambda n: serial_rebuild(n)}
-
-    def forces(dt):
-        engine.reset_all_loads(dt)
-        engine.accumulate_contact_forces(dt)
-
-    return {"integration": repeat(parallel_integration), "forces": repeat(forces),
-            "detection": repeat(grid.rebuild_parallel)}
+    step = engine.step_phases()
+    parts = {"integration": [p for p in step if p.name in ("grow_species", "half_kick", "drift", "grow")],
+             "forces": [p for p in step if p.name in ("reset_loads", "wall_forces", "pair_forces")],
+             "detection": [Group("rebuild", engine.rebuild())]}
+    timers = {}
+    for name, phases in parts.items():
+        launcher = Launcher(engine.state, phases, engine.grid.overflowed, counts_steps=False)
+        timers[name] = lambda n, dt, launcher=launcher: engine.launch(launcher, n, 0.0, dt, True)
+    return timers
 
 
 def _memory(engine, arch: str) -> dict:
@@ -182,8 +137,8 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
     saved = [(f, f.to_numpy()) for f in kept]
     timers = _phase_timers(engine)
     reps = 20  # few enough that the bed does not drift far from its state
-    for name, fn in timers.items():  # compile
-        fn(1) if name == "detection" else fn(1, sim.dt)
+    for fn in timers.values():  # compile
+        fn(1, sim.dt)
     def restore():
         for f, values in saved:
             f.from_numpy(values)
@@ -194,7 +149,7 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
         # many repetitions (a kick without forces) would otherwise wreck the bed.
         restore()
         r = max(3, reps // 10) if name == "detection" else reps
-        elapsed = _timed(fn, r) if name == "detection" else _timed(fn, r, sim.dt)
+        elapsed = _timed(fn, r, sim.dt)
         per_step[name] = elapsed / r
     restore()
     detection = per_step["detection"] * rebuilds
