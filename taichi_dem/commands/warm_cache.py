@@ -5,13 +5,21 @@ capacity and mode are compile-time choices), so the cache holds them per case. T
 command builds each case's Simulation in memory and runs the work a run launches
 (generation, one settling check, a few soaking steps, a contact count) with the
 settling cut short; nothing is written but the cache (runtime.kernel_cache_dir).
+
+A kernel's cache key also names the fields it reads, which a process numbers in the
+order it creates them: kernels compiled for a second Simulation in one process do
+not match a run's, where that case's fields come first. So one case warms in this
+process and several warm one child process each.
 """
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 import time
 
 from .. import arguments
+from ..errors import UserError
 from ..runtime import ARCHES
 
 DEFAULT_CASES = ("demo", "mixed_sr2")
@@ -54,8 +62,17 @@ def warm_cache_command(args: argparse.Namespace) -> int:
     from ..runtime import kernel_cache_dir
 
     paths = args.cases or [resolve_case(name) for name in DEFAULT_CASES]
-    for path in paths:
-        wall = warm_case(path, arch=args.arch, threads=args.threads)
-        print(f"warm-cache: {path}: {wall:.1f} s", flush=True)
+    if len(paths) == 1:
+        wall = warm_case(paths[0], arch=args.arch, threads=args.threads)
+        print(f"warm-cache: {paths[0]}: {wall:.1f} s", flush=True)
+    else:
+        for path in paths:
+            command = [sys.executable, "-m", "taichi_dem", "warm-cache", str(path), "--arch", args.arch]
+            command += ["--threads", str(args.threads)] if args.threads else []
+            done = subprocess.run(command, capture_output=True, text=True)
+            if done.returncode != 0:
+                why = (done.stderr.strip().splitlines() or [f"exit status {done.returncode}"])[-1]
+                raise UserError(f"warming {path} failed: {why}")
+            print(next(line for line in done.stdout.splitlines() if line.startswith("warm-cache: ")), flush=True)
     print(f"warm-cache: kernels cached in {kernel_cache_dir()}")
     return 0
