@@ -23,6 +23,7 @@ COMMAND_MODULES = [
     "taichi_dem.analysis.commands",
     "taichi_dem.render.commands",
     "taichi_dem.commands.reproduce",
+    "taichi_dem.commands.sweep",
     "taichi_dem.commands.bench",
     "taichi_dem.commands.warm_cache",
 ]

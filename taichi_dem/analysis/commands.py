@@ -292,7 +292,9 @@ def compare_command(args) -> int:
                             "run compare without --plot") from None
         out_dir = Path(args.plot)
         out_dir.mkdir(parents=True, exist_ok=True)
-        written = plot_comparison([r.folder for r in runs], [r.label for r in runs], out_dir)
+        # runs sharing a --labels entry are replicates: one line with a band, one bar
+        plot_labels = labels if args.labels else [r.label for r in runs]
+        written = plot_comparison([r.folder for r in runs], plot_labels, out_dir)
         for path in written or []:
             print(f"wrote {path}")
     return 0

@@ -165,11 +165,45 @@ def index_change(t, values) -> float:
     return float(abs(xf - x0) / abs(x0) * 100.0)
 
 
+def _replicate_groups(labels: list[str]) -> dict[str, list[int]]:
+    """Run indices per label, in order of first appearance: runs sharing a label are
+    replicates of one case."""
+    groups: dict[str, list[int]] = {}
+    for k, name in enumerate(labels):
+        groups.setdefault(name, []).append(k)
+    return groups
+
+
+def _on_common_times(tables: list, column: str):
+    """(t, values of shape (runs, times)) of ``column`` in ``tables``: a single run as
+    it is, several on the first one's times (the others interpolated, NaN outside
+    their span); None when no table has the column."""
+    present = [(table, _numeric(table, column)) for table in tables if table is not None]
+    present = [(table, values) for table, values in present if values is not None]
+    if not present:
+        return None
+    t_ref = np.asarray(present[0][0]["t"], dtype=np.float64)
+    if len(present) == 1:
+        return t_ref, present[0][1][None, :]
+    rows = []
+    for table, values in present:
+        t = np.asarray(table["t"], dtype=np.float64)
+        ok = np.isfinite(t) & np.isfinite(values)
+        rows.append(np.interp(t_ref, t[ok], values[ok], left=np.nan, right=np.nan) if ok.sum() >= 2
+                    else np.full_like(t_ref, np.nan))
+    return t_ref, np.vstack(rows)
+
+
 def plot_comparison(run_folders: list, labels: list[str] | None, out_dir) -> list[Path]:
     """Overlay several runs: ``compare_<index>.png`` for S, M1, M2 and vbar_p (one line
     per run, the legend naming each by ``labels``, default the case names), and
-    ``compare_index_change.png``, grouped bars of X% for S, M1 and M2.  Returns the
-    paths written in ``out_dir``."""
+    ``compare_index_change.png``, grouped bars of X% for S, M1 and M2.  Runs given the
+    same label are replicates (seeds) of one case: they draw one line, the mean over
+    them on the first one's output times, with a band from their minimum to their
+    maximum, and one bar, their mean X% with the standard deviation as error bar.
+    Returns the paths written in ``out_dir``."""
+    import warnings
+
     from ..io.run_folder import RunFolder
 
     runs = [r if isinstance(r, RunFolder) else RunFolder(r) for r in run_folders]
@@ -182,18 +216,27 @@ def plot_comparison(run_folders: list, labels: list[str] | None, out_dir) -> lis
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     tables = [_read_table(r.path / "indices.csv") for r in runs]
+    groups = _replicate_groups(list(labels))
     plt = _pyplot()
     written = []
     for column, label in INDEX_COLUMNS:
         fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
         drawn = 0
-        for k, (table, name) in enumerate(zip(tables, labels)):
-            values = None if table is None else _numeric(table, column)
-            if values is None:
+        for k, (name, members) in enumerate(groups.items()):
+            series = _on_common_times([tables[m] for m in members], column)
+            if series is None:
                 continue
-            ax.plot(np.asarray(table["t"], dtype=np.float64), values, label=name,
-                    color=palette.species_hex(k), linestyle=LINE_STYLES[k % len(LINE_STYLES)],
-                    linewidth=1.6)
+            t, values = series
+            style = dict(color=palette.species_hex(k), linestyle=LINE_STYLES[k % len(LINE_STYLES)])
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns
+                mean = np.nanmean(values, axis=0)
+                low, high = np.nanmin(values, axis=0), np.nanmax(values, axis=0)
+            replicates = values.shape[0] > 1
+            ax.plot(t, mean, label=f"{name} ({values.shape[0]} runs)" if replicates else name, linewidth=1.6,
+                    **style)
+            if replicates:
+                ax.fill_between(t, low, high, color=style["color"], alpha=0.2, linewidth=0)
             drawn += 1
         if drawn:
             ax.set_xlabel(TIME_LABEL)
@@ -215,13 +258,19 @@ def plot_comparison(run_folders: list, labels: list[str] | None, out_dir) -> lis
                 changes[k, j] = index_change(table["t"], values)
     if np.isfinite(changes).any():
         fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
-        width = 0.8 / len(runs)
+        width = 0.8 / len(groups)
         centres = np.arange(len(CHANGE_COLUMNS))
-        for k, name in enumerate(labels):
+        for k, (name, members) in enumerate(groups.items()):
             xs = centres - 0.4 + width * (k + 0.5)
-            heights = np.nan_to_num(changes[k], nan=0.0)
-            bars = ax.bar(xs, heights, width=width * 0.95, label=name, color=palette.species_hex(k))
-            for bar, value in zip(bars, changes[k]):
+            group_changes = changes[members]
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                means = np.nanmean(group_changes, axis=0)
+                spread = np.nanstd(group_changes, axis=0, ddof=1) if len(members) > 1 else None
+            heights = np.nan_to_num(means, nan=0.0)
+            bars = ax.bar(xs, heights, width=width * 0.95, label=name, color=palette.species_hex(k),
+                          yerr=None if spread is None else np.nan_to_num(spread), capsize=2)
+            for bar, value in zip(bars, means):
                 text = "n/a" if not np.isfinite(value) else f"{value:.1f}"
                 ax.annotate(text, (bar.get_x() + bar.get_width() / 2, bar.get_height()),
                             ha="center", va="bottom", fontsize=8)

@@ -62,3 +62,22 @@ def test_plot_comparison_label_count_and_bad_folder(bed_run, not_a_run, tmp_path
         plots.plot_comparison([bed_run], ["a", "b"], tmp_path)
     with pytest.raises(UserError, match="not a taichi_dem run folder"):
         plots.plot_comparison([bed_run, not_a_run], None, tmp_path)
+
+
+def test_replicates_share_a_label_and_are_drawn_on_the_first_runs_times():
+    assert plots._replicate_groups(["a", "b", "a", "c", "b"]) == {"a": [0, 2], "b": [1, 4], "c": [3]}
+    first = {"t": np.array([0.0, 1.0, 2.0]), "S": np.array([1.0, 2.0, 3.0])}
+    second = {"t": np.array([0.0, 0.5, 1.5]), "S": np.array([0.0, 1.0, 3.0])}
+    t, values = plots._on_common_times([first, second], "S")
+    assert np.array_equal(t, first["t"])
+    assert np.array_equal(values[0], [1.0, 2.0, 3.0])
+    assert values[1][:2] == pytest.approx([0.0, 2.0]) and math.isnan(values[1][2])  # beyond its last time
+    t, values = plots._on_common_times([first, None], "S")
+    assert values.shape == (1, 3)
+    assert plots._on_common_times([first], "M1") is None
+
+
+def test_plot_comparison_of_replicates(bed_run, two_sphere_run, tmp_path):
+    paths = plots.plot_comparison([bed_run, bed_run, two_sphere_run], ["bed", "bed", "pair"], tmp_path)
+    assert {p.name for p in paths} >= {"compare_S.png", "compare_index_change.png"}
+    assert all(is_png_with_content(p) for p in paths)
