@@ -7,7 +7,9 @@ finite value).  Two runs' vbar_p samples are compared with a two-sample Student 
 (pooled variance, as the study does) and with Welch's test (unequal variances, the
 safer choice); NaN samples are dropped.  Replicate seeds of one case are summarised by
 mean, sample standard deviation (ddof = 1) and the 95% confidence interval of the mean
-from Student's t distribution.
+from Student's t distribution; whether a change is real across seeds is a one-sample
+t-test on the per-seed changes (the paired t-test), and a trend across cases Spearman's
+rank correlation over the per-seed values.
 """
 from __future__ import annotations
 
@@ -110,3 +112,41 @@ def replicate_summary(values, confidence: float = 0.95) -> Summary:
     std = float(a.std(ddof=1))
     half = float(stats.t.ppf(0.5 + confidence / 2.0, n - 1)) * std / math.sqrt(n)
     return Summary(mean, std, mean - half, mean + half, n)
+
+
+def one_sample_t_test(values, popmean: float = 0.0) -> TTest:
+    """Student's one-sample t-test of the mean of ``values`` (NaN dropped) against
+    ``popmean``, two-sided; ``n_b`` is 0.  Applied to per-seed differences (after minus
+    before) it is the paired t-test.  NaN with fewer than two values; constant values
+    give p = 1 at ``popmean`` and p = 0 elsewhere."""
+    a = finite(values)
+    if a.size < 2:
+        return TTest(math.nan, math.nan, math.nan, a.size, 0, True)
+    dof = a.size - 1.0
+    if a.var() == 0:
+        same = bool(a[0] == popmean)
+        return TTest(0.0 if same else math.copysign(math.inf, a[0] - popmean), 1.0 if same else 0.0, dof,
+                     a.size, 0, True)
+    result = stats.ttest_1samp(a, popmean)
+    return TTest(float(result.statistic), float(result.pvalue), dof, a.size, 0, True)
+
+
+@dataclass(frozen=True)
+class RankCorrelation:
+    """Spearman's rank correlation ``rho`` of two samples with its two-sided p-value
+    and the number of pairs."""
+
+    rho: float
+    pvalue: float
+    count: int
+
+
+def rank_correlation(x, y) -> RankCorrelation:
+    """Spearman's rho between ``x`` and ``y`` over the pairs where both are finite; NaN
+    with fewer than three pairs or a constant sample."""
+    x, y = np.asarray(x, dtype=np.float64).reshape(-1), np.asarray(y, dtype=np.float64).reshape(-1)
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
+        return RankCorrelation(math.nan, math.nan, int(ok.sum()))
+    result = stats.spearmanr(x[ok], y[ok])
+    return RankCorrelation(float(result.statistic), float(result.pvalue), int(ok.sum()))

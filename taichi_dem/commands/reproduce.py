@@ -1,9 +1,11 @@
 """``taichi-dem reproduce``: run the study's case groups and draw their figures.
 
-    taichi-dem reproduce [--group NAME ...] [--seeds N] [--jobs J] [--quick] [--out DIR] [--report]
+    taichi-dem reproduce [--group NAME ...] [--seeds N] [--jobs J | --scheduler ADDRESS] [--quick]
+                         [--out DIR] [--report]
 
-Runs every case of the chosen groups (default all) at seeds 1..N, each in
-``OUT/<case>/seed<K>/``, skipping runs already complete and rerunning incomplete ones
+Runs every case of the chosen groups (default all) at seeds 1..N (default 3), each in
+``OUT/<case>/seed<K>/``, as Dask tasks (a LocalCluster of J single-threaded workers,
+or a running scheduler), skipping runs already complete and rerunning incomplete ones
 from their start; then writes the figures of each group to ``OUT/figures/<group>/``;
 with ``--report`` also copies them to ``renders/study/``, renders the bed gallery
 into ``renders/`` and regenerates ``REPRODUCTION.md``.  See docs/study.md.
@@ -16,7 +18,11 @@ import sys
 import time
 from pathlib import Path
 
+from .. import arguments
 from ..errors import UserError
+from .dask_options import add_dask_arguments, cluster_options
+
+DEFAULT_SEEDS = 3
 
 
 def register(subparsers) -> None:
@@ -24,25 +30,26 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser(
         "reproduce", help="run the whole study (or a group of it) and draw its figures",
-        description="Run the study's cases (SPEC.md section 2) at seeds 1..N, one run folder each, skipping "
-                    "runs already complete (an incomplete run restarts from its start), then draw each "
-                    "group's figures; --report also regenerates REPRODUCTION.md. See docs/study.md.")
+        description="Run the study's cases (SPEC.md section 2) at seeds 1..N, one run folder each, as Dask "
+                    "tasks, skipping runs already complete (an incomplete run restarts from its start), then "
+                    "draw each group's figures (mean over seeds with a band); --report also regenerates "
+                    "REPRODUCTION.md. See docs/study.md and docs/cluster.md.")
     p.add_argument("--group", action="append", choices=GROUP_NAMES, metavar="NAME",
                    help=f"a case group: {', '.join(GROUP_NAMES)} (repeatable; default all)")
-    p.add_argument("--seeds", type=int, default=1, metavar="N", help="replicate seeds 1..N per case (default 1)")
-    p.add_argument("--jobs", type=int, default=1, metavar="J",
-                   help="runs at a time, as subprocesses (default 1; each on one thread when J > 1)")
+    p.add_argument("--seeds", type=arguments.positive_int, default=DEFAULT_SEEDS, metavar="N",
+                   help=f"replicate seeds 1..N per case (default {DEFAULT_SEEDS})")
+    add_dask_arguments(p)
     p.add_argument("--quick", action="store_true",
                    help="quick variant: a quarter of the spheres in a quarter of the cross-section (same bed "
                         "height) and 5 s of soaking; default --out runs/study-quick")
-    p.add_argument("--out", metavar="DIR", help="study folder (default runs/study, or runs/study-quick)")
+    p.add_argument("--out", metavar="DIR", type=arguments.output_folder, help="study folder (default runs/study, or runs/study-quick)")
     p.add_argument("--report", action="store_true",
                    help="also copy the figures to renders/study/, render the gallery into renders/ and "
                         "regenerate REPRODUCTION.md")
     p.add_argument("--cases", metavar="DIR", help="folder of the case files (default: the repository's cases/)")
     # Internal: a smaller quick variant for the tests, and where --report writes.
-    p.add_argument("--quick-divisor", type=float, default=None, help=argparse.SUPPRESS)
-    p.add_argument("--quick-soak", type=float, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--quick-divisor", type=arguments.positive_real, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--quick-soak", type=arguments.positive_real, default=None, help=argparse.SUPPRESS)
     p.add_argument("--report-root", default=".", help=argparse.SUPPRESS)
     p.add_argument("--no-gallery", action="store_true", help=argparse.SUPPRESS)
     p.set_defaults(func=reproduce_command)
@@ -52,10 +59,7 @@ def reproduce_command(args: argparse.Namespace) -> int:
     from ..study.matrix import GROUP_NAMES, QuickSettings, cases_by_group
     from ..study.runner import default_cases_dir, make_jobs, read_timings, run_jobs
 
-    if args.seeds < 1:
-        raise UserError(f"--seeds must be 1 or more, not {args.seeds}")
-    if args.jobs < 1:
-        raise UserError(f"--jobs must be 1 or more, not {args.jobs}")
+    options = cluster_options(args)
     quick = None
     if args.quick or args.quick_divisor or args.quick_soak:
         defaults = QuickSettings()
@@ -74,9 +78,10 @@ def reproduce_command(args: argparse.Namespace) -> int:
     jobs = {g: make_jobs(by_group[g], args.seeds, out, cases_dir, quick) for g in groups}
     all_jobs = [j for g in groups for j in jobs[g]]
     started = time.perf_counter()
-    print(f"reproduce: {len(all_jobs)} runs in {len(groups)} groups ({', '.join(groups)}), "
-          f"{args.jobs} at a time, into {out}" + (" [quick]" if quick else ""), flush=True)
-    outcomes = run_jobs(all_jobs, out, parallel=args.jobs, echo=lambda m: print(m, flush=True))
+    where = f"on the scheduler {args.scheduler}" if args.scheduler else f"{args.jobs or 'one per core'} at a time"
+    print(f"reproduce: {len(all_jobs)} runs ({args.seeds} seeds per case) in {len(groups)} groups "
+          f"({', '.join(groups)}), {where}, into {out}" + (" [quick]" if quick else ""), flush=True)
+    outcomes = run_jobs(all_jobs, out, options, echo=lambda m: print(m, flush=True), overwrite=args.overwrite)
     failed = [o for o in outcomes if o.state == "failed"]
 
     from ..study.figures import group_figures
@@ -103,7 +108,8 @@ def reproduce_command(args: argparse.Namespace) -> int:
     print(f"reproduce: {len(outcomes) - len(failed)} of {len(outcomes)} runs complete; "
           f"{time.perf_counter() - started:.1f} s elapsed")
     if failed:
-        print("failed runs: " + ", ".join(f"{o.job.key} (log {o.log})" for o in failed), file=sys.stderr)
+        print("failed runs: " + ", ".join(f"{o.job.key} ({o.message}; log {o.log})" for o in failed),
+              file=sys.stderr)
         return 1
     return 0
 
@@ -112,14 +118,16 @@ def _command_args(args) -> list[str]:
     out = []
     for g in args.group or []:
         out += ["--group", g]
-    if args.seeds != 1:
+    if args.seeds != DEFAULT_SEEDS:
         out += ["--seeds", str(args.seeds)]
-    if args.jobs != 1:
+    if args.jobs:
         out += ["--jobs", str(args.jobs)]
+    if args.scheduler:
+        out += ["--scheduler", args.scheduler]
     if args.quick:
         out.append("--quick")
     if args.out:
-        out += ["--out", args.out]
+        out += ["--out", str(args.out)]
     if args.report:
         out.append("--report")
     return out

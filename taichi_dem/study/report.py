@@ -16,7 +16,6 @@ import os
 import platform
 import shutil
 import subprocess
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -154,14 +153,7 @@ class Finding:
     explanation: str = ""
 
 
-def _rank_correlation(x, y) -> float:
-    from scipy import stats
-
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    ok = np.isfinite(x) & np.isfinite(y)
-    if ok.sum() < 3:
-        return math.nan
-    return float(stats.spearmanr(x[ok], y[ok]).statistic)
+ALPHA = 0.05  # significance level of every per-seed test
 
 
 def _count_verdict(flags: list[bool]) -> str:
@@ -170,13 +162,63 @@ def _count_verdict(flags: list[bool]) -> str:
     return "does not agree" if not any(flags) else "partly"
 
 
-def _per_case(result: GroupResult, test, describe) -> tuple[list[bool], str]:
+def direction_test(values, sign: int) -> tuple[bool, str]:
+    """Whether the per-seed ``values`` (changes, or a quantity whose sign is claimed)
+    lie on the side ``sign`` (+1 above zero, -1 below) of zero: with two seeds or more,
+    a one-sample t-test of their mean against 0 (for changes, the paired t-test) at
+    p < ALPHA with the mean on that side; with one seed, that seed's sign (no test).
+    Returns the flag and a note for the table."""
+    from ..analysis.statistics import finite, one_sample_t_test
+
+    a = finite(values)
+    if a.size == 0:
+        return False, "no value"
+    mean = float(a.mean())
+    if a.size == 1:
+        return sign * mean > 0, "1 seed, no test"
+    test = one_sample_t_test(a)
+    on_side = sign * mean > 0
+    if test.pvalue < ALPHA:
+        return on_side, f"p = {_f(test.pvalue, 2)}" + ("" if on_side else ", the other way")
+    return False, f"p = {_f(test.pvalue, 2)}, not significant"
+
+
+def _per_case(result: GroupResult, values, sign: int, describe) -> tuple[list[bool], str]:
+    """Per case the :func:`direction_test` of ``values(case)`` (per-seed values)."""
     flags, parts = [], []
     for c in result.cases:
-        ok = bool(test(c))
+        ok, note = direction_test(values(c), sign)
         flags.append(ok)
-        parts.append(f"{c.spec.label}: {describe(c)}{'' if ok else ' (not)'}")
+        parts.append(f"{c.spec.label}: {describe(c)} ({note}){'' if ok else ' (not)'}")
     return flags, "; ".join(parts)
+
+
+def _changes(c: CaseResult, x: str) -> np.ndarray:
+    """Per-seed change X_end - X_0 of index ``x``."""
+    return np.asarray(c.values[f"{x}_end"], float) - np.asarray(c.values[f"{x}_0"], float)
+
+
+def trend_test(cases: list[CaseResult], value, sign: int) -> tuple[str, str]:
+    """The verdict on a trend with the size ratio: Spearman's rank correlation of the
+    per-seed values ``value(case)`` (a list per case) with each case's SR, pooled over
+    seeds. Agrees when rho has the claimed ``sign`` at p < ALPHA, partly when it has
+    the sign without significance, does not agree otherwise."""
+    from ..analysis.statistics import rank_correlation
+
+    xs, ys = [], []
+    for c in cases:
+        for v in value(c):
+            xs.append(c.spec.parameter)
+            ys.append(v)
+    corr = rank_correlation(xs, ys)
+    if not math.isfinite(corr.rho):
+        return "n/a", "Spearman rank correlation with SR n/a"
+    if sign * corr.rho > 0:
+        verdict = "agrees" if corr.pvalue < ALPHA else "partly"
+    else:
+        verdict = "does not agree"
+    return verdict, (f"Spearman rank correlation with SR over {corr.count} runs {_f(corr.rho, 2)} "
+                     f"(p = {_f(corr.pvalue, 2)})")
 
 
 EXPLAIN = {
@@ -185,8 +227,12 @@ EXPLAIN = {
         "than 10 spheres; a short or shallow bed has few slabs, so the indices move by a few slabs' worth "
         "and the trend across cases is noisy."),
     "single_seed": (
-        "Each case is one seed: differences between neighbouring cases of a few percent are within the "
-        "seed-to-seed spread (`--seeds 3` gives the bands and the replicate t-test)."),
+        "Each case is one seed: no test is possible, and differences between neighbouring cases of a few "
+        "percent are within the seed-to-seed spread (`--seeds 3`, the default, gives the bands and the tests)."),
+    "replicates": (
+        "Per case, the test is a one-sample t-test on the per-seed changes (the paired t-test; p < 0.05 with "
+        "the mean change in the study's direction); with three seeds it has two degrees of freedom, so a change "
+        "smaller than about twice the seed-to-seed spread is not significant."),
     "layered_jump": (
         "vbar_p = D_p / (H - H0) divides by the bed's small early rise, so its first values are large and "
         "noisy; the jump is read as the maximum of the first quarter of the run against the second-half mean."),
@@ -199,7 +245,8 @@ EXPLAIN = {
         "M2 of different k are measured on different slabs (their values at t = 0 differ for that reason)."),
     "sr_trend": (
         "Beds of different size ratio also differ in their number ratio and in how many slabs qualify, so X% "
-        "of M1 and M2 do not scale with SR alone; with one seed per SR a non-monotonic sequence is within noise."),
+        "of M1 and M2 do not scale with SR alone. The trend test is Spearman's rank correlation over every "
+        "run (seeds pooled), significant at p < 0.05."),
     "quick": (
         "This is a --quick run (fewer spheres, shorter soaking): the beds swell far less than in 20 s, so "
         "the indices move little and the verdicts are about the pipeline, not the physics."),
@@ -219,6 +266,18 @@ def coarse_layer_depth(case: CaseResult) -> tuple[float, float]:
     return depth, depth / (2.0 * coarse["radius"])
 
 
+def early_jumps(c: CaseResult) -> np.ndarray:
+    """Per seed: the largest vbar_p in the first quarter of the run (t > 0) minus that
+    seed's second-half mean vbar_p (NaN where the early rows have no value)."""
+    t = c.t
+    early = (t > 0) & (t <= t[-1] / 4)
+    out = []
+    for row, mean in zip(c.series["vbar_p"], c.values["vbar_p_mean"]):
+        window = row[early]
+        out.append(float(np.nanmax(window)) - mean if np.isfinite(window).any() else math.nan)
+    return np.asarray(out, float)
+
+
 def layered_s_explanation(cases: list[CaseResult]) -> str:
     parts = [f"{c.spec.label}: {coarse_layer_depth(c)[0] * 100:.1f} cm = {coarse_layer_depth(c)[1]:.2f} coarse "
              "diameters" for c in cases]
@@ -232,79 +291,68 @@ def layered_s_explanation(cases: list[CaseResult]) -> str:
 
 
 def findings(result: GroupResult, quick: bool = False) -> list[Finding]:
+    """The verdicts of one group against SPEC.md section 4, each from a test on the
+    per-seed values: a direction per case (:func:`direction_test`), a trend across
+    size ratios (:func:`trend_test`), Student's t-test between kinetics cases on their
+    per-seed mean vbar_p."""
     g, cases = result.group, result.cases
     out: list[Finding] = []
     if not cases:
         return out
     extra = (" " + EXPLAIN["quick"]) if quick else ""
-    if g in ("size_ratio_mixed", "kinetics"):
-        flags, text = _per_case(result, lambda c: c.mean("S_end") > c.mean("S_0"),
+    several = all(len(c.seeds) > 1 for c in cases)
+    noise = EXPLAIN["replicates"] if several else EXPLAIN["single_seed"]
+    if g in ("size_ratio_mixed", "kinetics", "layered"):
+        mixed = g != "layered"
+        sign = 1 if mixed else -1  # mixed beds segregate (S rises, M falls); layered beds mix
+        flags, text = _per_case(result, lambda c: _changes(c, "S"), sign,
                                 lambda c: f"S {_f(c.mean('S_0'))} → {_f(c.mean('S_end'))}")
         v = _count_verdict(flags)
-        out.append(Finding("Mixed beds segregate as they swell: S rises", text, v,
-                           "" if v == "agrees" else EXPLAIN["single_seed"] + extra))
+        claim = "Mixed beds segregate as they swell: S rises" if mixed else "Layered beds mix as they swell: S falls"
+        why = noise if mixed else layered_s_explanation(cases) + " " + noise
+        out.append(Finding(claim, text, v, "" if v == "agrees" else why + extra))
         for x in ("M1", "M2"):
-            flags, text = _per_case(result, lambda c, x=x: c.mean(f"{x}_end") < c.mean(f"{x}_0"),
+            flags, text = _per_case(result, lambda c, x=x: _changes(c, x), -sign,
                                     lambda c, x=x: f"{x} {_f(c.mean(x + '_0'))} → {_f(c.mean(x + '_end'))}")
             v = _count_verdict(flags)
-            out.append(Finding(f"{x} falls", text, v, "" if v == "agrees" else EXPLAIN["few_spheres_cells"] + extra))
-        flags, text = _per_case(result, lambda c: c.mean("vbar_p_mean") < 0,
+            out.append(Finding(f"{x} {'falls' if mixed else 'rises'}", text, v,
+                               "" if v == "agrees" else EXPLAIN["few_spheres_cells"] + " " + noise + extra))
+        flags, text = _per_case(result, lambda c: c.values["vbar_p_mean"], -sign,
                                 lambda c: f"vbar_p {_f(c.mean('vbar_p_mean'))}")
         v = _count_verdict(flags)
-        out.append(Finding("vbar_p < 0 (fines sink relative to coarse)", text, v, "" if v == "agrees" else extra.strip()))
+        out.append(Finding("vbar_p < 0 (fines sink relative to coarse)" if mixed else "vbar_p > 0", text, v,
+                           "" if v == "agrees" else (noise + extra)))
     if g == "size_ratio_mixed":
-        sr = [c.spec.parameter for c in cases]
         for key, name, sign in (("M1_change_pct", "X% of M1", 1), ("M2_change_pct", "X% of M2", 1),
                                 ("vbar_p_mean", "-vbar_p", -1)):
-            vals = [sign * c.mean(key) for c in cases]
-            rho = _rank_correlation(sr, vals)
-            text = ", ".join(f"SR {c.spec.parameter:g}: {_f(v)}" for c, v in zip(cases, vals))
-            v = ("agrees" if rho >= 0.8 else "partly" if rho > 0 else "does not agree") if math.isfinite(rho) else "n/a"
+            means = ", ".join(f"SR {c.spec.parameter:g}: {_f(sign * c.mean(key))}" for c in cases)
+            v, test = trend_test(cases, lambda c, key=key: c.values[key], sign)
             out.append(Finding(f"Stronger segregation at larger size ratio ({name} grows with SR)",
-                               f"{text}; Spearman rank correlation with SR {_f(rho, 2)}", v,
-                               "" if v == "agrees" else EXPLAIN["sr_trend"] + extra))
+                               f"{means}; {test}", v, "" if v == "agrees" else EXPLAIN["sr_trend"] + extra))
     if g == "layered":
-        flags, text = _per_case(result, lambda c: c.mean("S_end") < c.mean("S_0"),
-                                lambda c: f"S {_f(c.mean('S_0'))} → {_f(c.mean('S_end'))}")
-        v = _count_verdict(flags)
-        out.append(Finding("Layered beds mix as they swell: S falls", text, v,
-                           "" if v == "agrees" else layered_s_explanation(cases) + extra))
-        for x in ("M1", "M2"):
-            flags, text = _per_case(result, lambda c, x=x: c.mean(f"{x}_end") > c.mean(f"{x}_0"),
-                                    lambda c, x=x: f"{x} {_f(c.mean(x + '_0'))} → {_f(c.mean(x + '_end'))}")
-            v = _count_verdict(flags)
-            out.append(Finding(f"{x} rises", text, v, "" if v == "agrees" else EXPLAIN["few_spheres_cells"] + extra))
-        flags, text = _per_case(result, lambda c: c.mean("vbar_p_mean") > 0,
-                                lambda c: f"vbar_p {_f(c.mean('vbar_p_mean'))}")
-        v = _count_verdict(flags)
-        out.append(Finding("vbar_p > 0", text, v, "" if v == "agrees" else extra.strip()))
-        sr = [c.spec.parameter for c in cases]
-        vals = [c.mean("vbar_p_mean") for c in cases]
-        rho = _rank_correlation(sr, vals)
-        text = ", ".join(f"SR {c.spec.parameter:g}: {_f(v)}" for c, v in zip(cases, vals))
-        v = ("agrees" if rho <= -0.8 else "partly" if rho < 0 else "does not agree") if math.isfinite(rho) else "n/a"
-        out.append(Finding("vbar_p smaller at larger size ratio", f"{text}; Spearman rank correlation with SR "
-                           f"{_f(rho, 2)}", v, "" if v == "agrees" else EXPLAIN["sr_trend"] + extra))
-        jumps = []
+        means = ", ".join(f"SR {c.spec.parameter:g}: {_f(c.mean('vbar_p_mean'))}" for c in cases)
+        v, test = trend_test(cases, lambda c: c.values["vbar_p_mean"], -1)
+        out.append(Finding("vbar_p smaller at larger size ratio", f"{means}; {test}", v,
+                           "" if v == "agrees" else EXPLAIN["sr_trend"] + extra))
+        flags, parts = [], []
         for c in cases:
-            t = c.t
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns (t = 0)
-                vb = np.nanmean(c.series["vbar_p"], axis=0)
-            early = vb[(t > 0) & (t <= t[-1] / 4)]
-            peak = float(np.nanmax(early)) if np.isfinite(early).any() else math.nan
-            jumps.append((c, peak, peak > c.mean("vbar_p_mean") if math.isfinite(peak) else False))
-        flags = [j[2] for j in jumps]
-        text = "; ".join(f"{c.spec.label}: early max {_f(p)} vs 2nd-half mean {_f(c.mean('vbar_p_mean'))}"
-                         for c, p, _ in jumps)
-        out.append(Finding("after an early jump (vbar_p peaks early, then settles lower)", text,
+            jumps = early_jumps(c)
+            ok, note = direction_test(jumps, 1)
+            flags.append(ok)
+            jump = float(np.nanmean(jumps)) if np.isfinite(jumps).any() else math.nan
+            parts.append(f"{c.spec.label}: early max - 2nd-half mean {_f(jump)} ({note}){'' if ok else ' (not)'}")
+        out.append(Finding("after an early jump (vbar_p peaks early, then settles lower)", "; ".join(parts),
                            _count_verdict(flags), EXPLAIN["layered_jump"]))
     if g == "kinetics":
         ps = [c.student_p for c in result.comparisons]
         reps = [c.replicate_p for c in result.comparisons if math.isfinite(c.replicate_p)]
-        text = "; ".join(f"{a.a} vs {a.b}: p = {_f(a.student_p)}" for a in result.comparisons)
         if reps:
-            text += "; per-seed means: " + ", ".join(_f(p) for p in reps)
+            text = "; ".join(f"{a.a} vs {a.b}: p = {_f(a.replicate_p)}" for a in result.comparisons)
+            text += (" (Student's t-test on the per-seed mean vbar_p); on the pooled rows, which are correlated: "
+                     + ", ".join(_f(p) for p in ps))
+        else:
+            text = "; ".join(f"{a.a} vs {a.b}: p = {_f(a.student_p)}" for a in result.comparisons)
+            text += " (pooled rows of one seed each: correlated, so p is too small)"
         means = [c.mean("vbar_p_mean") for c in cases]
         if len(means) > 1 and all(math.isfinite(m) for m in means):
             spread = (max(means) - min(means)) / abs(float(np.mean(means))) * 100.0
@@ -320,7 +368,9 @@ def findings(result: GroupResult, quick: bool = False) -> list[Finding]:
             a = next(c for c in cases if c.name == comp.a)
             b = next(c for c in cases if c.name == comp.b)
             parts.append(f"N = {a.spec.parameter:g}: final S {_f(a.mean('S_end'))} (small) vs "
-                         f"{_f(b.mean('S_end'))} (scaled-up), vbar_p p = {_f(comp.student_p)}")
+                         f"{_f(b.mean('S_end'))} (scaled-up), vbar_p p = "
+                         + (f"{_f(comp.replicate_p)} (per-seed means; pooled rows {_f(comp.student_p)})"
+                            if math.isfinite(comp.replicate_p) else f"{_f(comp.student_p)} (pooled rows)"))
         out.append(Finding("(no finding in SPEC.md section 4) Small and scaled-up systems give the same S history",
                            "; ".join(parts) or "n/a", "observation",
                            "Gravity is not scaled with the system, so the two are not dynamically similar; "

@@ -60,3 +60,27 @@ def test_replicate_summary():
     one = replicate_summary([4.0])
     assert one.mean == 4.0 and math.isnan(one.std) and math.isnan(one.ci_low)
     assert replicate_summary([]).count == 0
+
+
+def test_one_sample_t_test_against_the_hand_formula():
+    from taichi_dem.analysis.statistics import one_sample_t_test
+
+    d = np.array([0.3, 0.5, 0.4, np.nan])
+    t = one_sample_t_test(d)
+    a = d[:3]
+    expected = a.mean() / (a.std(ddof=1) / np.sqrt(3))
+    assert t.statistic == pytest.approx(expected) and t.dof == 2 and t.n_a == 3
+    assert t.pvalue == pytest.approx(2 * stats.t.sf(expected, 2))
+    assert one_sample_t_test([0.2, 0.2]).pvalue == 0.0
+    assert one_sample_t_test([0.0, 0.0]).pvalue == 1.0
+    assert math.isnan(one_sample_t_test([1.0]).pvalue)
+
+
+def test_rank_correlation_of_a_monotone_and_a_flat_sample():
+    from taichi_dem.analysis.statistics import rank_correlation
+
+    x = [1, 1, 2, 2, 3, 3]
+    r = rank_correlation(x, [0.1, 0.2, 0.5, 0.4, 0.9, 0.8])
+    assert r.rho > 0.8 and r.pvalue < 0.05 and r.count == 6
+    assert math.isnan(rank_correlation(x, [1.0] * 6).rho)
+    assert math.isnan(rank_correlation([1, 2], [3, 4]).rho)

@@ -1,6 +1,6 @@
-"""`taichi-dem reproduce` end to end on a tiny quick variant of one group: runs, skips
-complete runs on a second call, reruns a failed one, draws the figures and writes the
-report."""
+"""`taichi-dem reproduce` end to end on a tiny quick variant of one group, two seeds per
+case on a LocalCluster of 2 workers: runs, skips complete runs on a second call, reruns
+a stopped one, draws the figures and writes the report with per-seed statistics."""
 import json
 import re
 
@@ -11,6 +11,7 @@ from taichi_dem.cli import main
 GROUP = "kinetics"  # three runs and the t-tests between them
 CASES = ("kinetics_k0.001", "kinetics_k0.003", "kinetics_k0.006")
 TINY = ["--quick-divisor", "16", "--quick-soak", "1.5"]  # ~140 spheres, 1.5 s of soaking
+SEEDS = (1, 2)
 
 
 @pytest.fixture(scope="module")
@@ -20,7 +21,8 @@ def study(tmp_path_factory):
 
 
 def reproduce(root, capsys, *extra):
-    code = main(["reproduce", "--group", GROUP, *TINY, "--jobs", "2", "--out", str(root / "study"),
+    code = main(["reproduce", "--group", GROUP, *TINY, "--seeds", str(len(SEEDS)), "--jobs", "2",
+                 "--dashboard", ":0", "--out", str(root / "study"),
                  "--report", "--report-root", str(root), "--no-gallery", *extra])
     return code, capsys.readouterr().out
 
@@ -28,10 +30,11 @@ def reproduce(root, capsys, *extra):
 def test_reproduce_runs_draws_reports_then_skips_and_reruns(study, capsys):
     code, out = reproduce(study, capsys)
     assert code == 0, out
-    runs = {c: study / "study" / c / "seed1" for c in CASES}
-    for c, folder in runs.items():
+    runs = {(c, k): study / "study" / c / f"seed{k}" for c in CASES for k in SEEDS}
+    for (c, k), folder in runs.items():
         assert json.loads((folder / "run.json").read_text())["status"] == "complete"
-        assert f"done {c}/seed1" in out
+        assert f"done {c}/seed{k}" in out
+    assert f"progress: {len(runs)} done, 0 running, 0 failed, 0 waiting (of {len(runs)})" in out
     figures = study / "study" / "figures" / GROUP
     for name in ("indices.png", "index_change.png", "vbar_p.png", "S.png"):
         assert (figures / name).stat().st_size > 1000
@@ -41,26 +44,29 @@ def test_reproduce_runs_draws_reports_then_skips_and_reruns(study, capsys):
     assert "QUICK RUN" in report and "Swelling kinetics" in report
     assert f"renders/study/{GROUP}_vbar_p.png" in report
     assert re.search(r"\| `kinetics_k0.001` vs `kinetics_k0.003` \| [0-9.e-]+ \|", report), report
+    assert re.search(r"\| `kinetics_k0.001` \| 2 \| [0-9.e-]+ ± ", report), report  # mean ± std over seeds
+    assert "Student's t-test on the per-seed mean vbar_p" in report
+    assert re.search(r"k = 0.001 1/s: S [0-9.e-]+ → [0-9.e-]+ \(p = ", report), report  # paired test per case
     timings = json.loads((study / "study" / "timings.json").read_text())
-    assert set(timings["runs"]) == {f"{c}/seed1" for c in CASES}
+    assert set(timings["runs"]) == {f"{c}/seed{k}" for c in CASES for k in SEEDS}
 
     # second call: every run is complete, nothing reruns
     mtimes = {c: (f / "run.json").stat().st_mtime_ns for c, f in runs.items()}
     code, out = reproduce(study, capsys)
     assert code == 0
-    assert all(f"skip {c}/seed1" in out for c in CASES)
-    assert "run  " not in out
+    assert all(f"skip {c}/seed{k}" in out for c in CASES for k in SEEDS)
+    assert "run  " not in out and "Dask:" not in out
     assert {c: (f / "run.json").stat().st_mtime_ns for c, f in runs.items()} == mtimes
 
     # a run that stopped is rerun from its start; the others stay
-    meta_path = runs["kinetics_k0.006"] / "run.json"
+    meta_path = runs[("kinetics_k0.006", 1)] / "run.json"
     meta = json.loads(meta_path.read_text())
     meta["status"] = "running"
     meta_path.write_text(json.dumps(meta))
     code, out = reproduce(study, capsys)
     assert code == 0
     assert "rerun kinetics_k0.006/seed1 from its start" in out and "done kinetics_k0.006/seed1" in out
-    assert "skip kinetics_k0.001/seed1" in out and "skip kinetics_k0.003/seed1" in out
+    assert "skip kinetics_k0.001/seed1" in out and "skip kinetics_k0.006/seed2" in out
     assert json.loads(meta_path.read_text())["status"] == "complete"
 
 

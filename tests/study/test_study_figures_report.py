@@ -1,10 +1,10 @@
 """Figures, verdicts and report on synthetic results (no simulation): replicate seeds
-give bands and error bars, the verdicts follow the numbers."""
+give bands and error bars, the verdicts follow tests on the per-seed values."""
 import numpy as np
 
 from taichi_dem.study import matrix
 from taichi_dem.study.figures import group_figures
-from taichi_dem.study.report import findings, write_report
+from taichi_dem.study.report import direction_test, findings, trend_test, write_report
 from taichi_dem.study.results import CaseResult, GroupResult, group_comparisons
 
 T = np.arange(0.0, 20.5, 0.5)
@@ -40,7 +40,7 @@ def synthetic(spec, direction, strength, seeds=(1, 2), noise=0.01, rng=np.random
 
 def test_mixed_group_figures_and_verdicts(tmp_path):
     specs = matrix.cases_by_group()["size_ratio_mixed"]
-    cases = [synthetic(s, +1, 0.05 * (k + 1)) for k, s in enumerate(specs)]
+    cases = [synthetic(s, +1, 0.05 * (k + 1), seeds=(1, 2, 3), noise=0.002) for k, s in enumerate(specs)]
     result = GroupResult("size_ratio_mixed", cases, group_comparisons("size_ratio_mixed", cases))
     paths = group_figures(result, tmp_path / "fig")
     assert sorted(p.name for p in paths) == ["S.png", "index_change.png", "indices.png", "vbar_p.png"]
@@ -54,7 +54,7 @@ def test_mixed_group_figures_and_verdicts(tmp_path):
 def test_layered_disagreement_is_reported_and_kinetics_p_values(tmp_path):
     layered = matrix.cases_by_group()["layered"]
     # a layered bed that segregates instead of mixing: the verdict must say so
-    lay = GroupResult("layered", [synthetic(s, +1, 0.1) for s in layered])
+    lay = GroupResult("layered", [synthetic(s, +1, 0.1, seeds=(1, 2, 3), noise=0.002) for s in layered])
     verdicts = {f.claim: f.verdict for f in findings(lay)}
     assert verdicts["Layered beds mix as they swell: S falls"] == "does not agree"
     assert verdicts["vbar_p > 0"] == "does not agree"
@@ -71,3 +71,41 @@ def test_layered_disagreement_is_reported_and_kinetics_p_values(tmp_path):
     assert "18 s over 9 runs" in report
     assert "±" in report  # mean ± std over seeds
     assert "CPU cores" in report
+
+
+def test_direction_test_is_a_t_test_on_the_seeds_not_the_sign_of_the_mean():
+    ok, note = direction_test([0.10, 0.11, 0.09], +1)
+    assert ok and note.startswith("p = ")
+    # a positive mean that the seeds do not support: not significant
+    ok, note = direction_test([0.10, -0.06, 0.02], +1)
+    assert not ok and "not significant" in note
+    # significant, but the other way
+    ok, note = direction_test([0.10, 0.11, 0.09], -1)
+    assert not ok and "the other way" in note
+    ok, note = direction_test([0.05], +1)
+    assert ok and note == "1 seed, no test"
+
+
+def test_a_change_within_the_seed_spread_is_not_agreement():
+    specs = matrix.cases_by_group()["kinetics"]
+    # S rises by 0.01 on average while the seeds scatter by 0.05: the means all rise
+    noisy = [synthetic(s, +1, 0.01, seeds=(1, 2, 3), noise=0.05, rng=np.random.default_rng(k))
+             for k, s in enumerate(specs)]
+    result = GroupResult("kinetics", noisy, group_comparisons("kinetics", noisy))
+    s_rises = next(f for f in findings(result) if f.claim.startswith("Mixed beds segregate"))
+    assert s_rises.verdict != "agrees"
+    assert "not significant" in s_rises.ours
+    assert "paired t-test" in s_rises.explanation
+
+
+def test_trend_test_pools_seeds_in_a_rank_correlation():
+    specs = matrix.cases_by_group()["size_ratio_mixed"]
+    rising = [synthetic(s, +1, 0.05, seeds=(1, 2, 3)) for s in specs]
+    for k, c in enumerate(rising):
+        c.values["M1_change_pct"] = [10.0 * k + d for d in (0.0, 0.5, 1.0)]
+    verdict, text = trend_test(rising, lambda c: c.values["M1_change_pct"], +1)
+    assert verdict == "agrees" and "over 18 runs" in text
+    assert trend_test(rising, lambda c: c.values["M1_change_pct"], -1)[0] == "does not agree"
+    for c in rising:  # no trend: the seeds' spread swamps the case order
+        c.values["M1_change_pct"] = [1.0, 5.0, 3.0]
+    assert trend_test(rising, lambda c: c.values["M1_change_pct"], +1)[0] != "agrees"
