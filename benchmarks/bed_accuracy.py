@@ -4,16 +4,19 @@ Every setting soaks the same settled bed (seed 1, prepared once at the default s
 and loaded as an explicit bed, so the preparation is not part of what differs) for
 the study's 20 s; its S, M1, M2 and bed height at t = 20 s and its mean vbar_p over the
 soak are compared with a reference run at 5 % of the Rayleigh time.  The noise floor is the
-spread between replicate beds (seeds 1-3, each its own preparation, default
+spread between replicate beds (seeds 1-5, each its own preparation, default
 settings): a deviation below it is not a measurable error.  x is the soak's wall
 time, one process per run (single-threaded, fused engine), two at a time.
 
     python benchmarks/bed_accuracy.py                    # run what is missing, then chart
     python benchmarks/bed_accuracy.py --from-json        # chart the saved results
     python benchmarks/bed_accuracy.py --soak 2 --quick   # a short trial
+    python benchmarks/bed_accuracy.py --earlier          # print the two earlier sweeps' findings
 
 Writes benchmarks/results/bed_accuracy.json, bed_accuracy.png and a table in
-docs/bed-accuracy.md (included in BENCHMARKS.md).
+docs/bed-accuracy.md (included in BENCHMARKS.md).  The two earlier sweeps
+(bed_accuracy_sweep1.json, _sweep2.json) are recorded with their tables and findings
+in docs/notes/2026-12-13-bed-accuracy-sweeps.md.
 """
 import argparse
 import csv
@@ -194,8 +197,8 @@ def deviations(data: dict) -> tuple[dict, dict, dict]:
 def cost(data: dict, label: str) -> float:
     """Wall time charted for a setting: its run's, except the default's, which is the
     median over its runs on the replicate beds (same setting, same step count): the
-    machine drifts 10-30 % over minutes, and one sample of the default decided its
-    place on the fronts."""
+    machine's speed drifts over minutes (docs/liggghts-comparison.md), and one sample
+    of the default decided its place on the fronts."""
     runs = data["runs"]
     if label != DEFAULT_LABEL:
         return runs[label]["wall_s"]
@@ -310,7 +313,8 @@ every deviation is one run against one reference run, both scattered by chaos, s
 setting counts as inaccurate only when it deviates by more than 2 sqrt(2) floors (a
 two-sided 95 % bound: with 5 indices x 9 settings, one or two chance exceedances per
 sweep are expected). Three sweeps with three engines (the earlier two kept in
-benchmarks/results/bed_accuracy_sweep1.json and _sweep2.json; the engines differ only in
+benchmarks/results/bed_accuracy_sweep1.json and _sweep2.json, their tables and findings
+in docs/notes/2026-12-13-bed-accuracy-sweeps.md; the engines differ only in
 the order of floating-point sums, and a rerun of the second engine reproduced its f64
 indices bit for bit: the engine is deterministic, and only chaos separates the sweeps)
 agree on what repeats (this sweep adds 0.01 T_R, which stays within 1.3 floors of the
@@ -328,8 +332,9 @@ cross-check with LIGGGHTS exact.
 f32 (`execution.precision = "f32"`) at 0.2 T_R stays inside the bound in both sweeps
 that ran it (largest deviation M2, 1.3 and 2.3 floors) and is cheaper than the default:
 12 % in the second sweep, 6 % in this one, after the column-major lists took away much
-of the memory traffic f32 saves (`taichi-dem bench --precision f64 --precision f32`:
-9-13 % at this bed's size, 25-33 % at 100k spheres, 14-28 % at a million). It fails at the same
+of the memory traffic f32 saves (`taichi-dem bench --precision f64 --precision f32`, the
+table "f64 against f32": 13 % at this bed's size, 33 % at 100k spheres, 28 % at a
+million). It fails at the same
 step as f64 (0.5 T_R, at the same step 492). At 0.4 T_R it landed inside the bound in
 both sweeps where f64 did not: two chaotic samples, and 0.4 T_R keeps only a 1.25x
 margin to the blow-up in either precision, so it is no candidate for a default. So on
@@ -341,7 +346,7 @@ default nonetheless: f32's accuracy depends on the domain (an impact 30 m from t
 origin rebounds 3-11 % off f64; docs/stability.md), so it is refused where positions
 resolve worse than 2.5e-4 of the smallest radius; the gain at the study's bed size is
 inside this machine's drift; and the exact cross-check with LIGGGHTS (double precision)
-and the study's reproduction are f64 runs. For large beds, where f32 gains 14-33 %, set
+and the study's reproduction are f64 runs. For large beds, where f32 gains 28-33 %, set
 it per case. The default 0.2 T_R is the cheapest fixed f64 step the bed cannot tell
 from the reference in all three sweeps, keeps a 2.5x margin to the step at which this
 bed blows up, and is the step of the study's LIGGGHTS runs, so the two compare step for
@@ -381,10 +386,14 @@ def findings(data: dict) -> str:
 
 
 EARLIER = [RESULTS / "bed_accuracy_sweep1.json", RESULTS / "bed_accuracy_sweep2.json"]
+EARLIER_NOTE = ("Two earlier sweeps (2026-12-13, engines that differ from this one in the order of "
+                "floating-point sums only) are kept in benchmarks/results/bed_accuracy_sweep1.json and "
+                "_sweep2.json; their tables and findings: "
+                "[docs/notes/2026-12-13-bed-accuracy-sweeps.md](../docs/notes/2026-12-13-bed-accuracy-sweeps.md).")
 
 
 def earlier_sweep() -> str:
-    """The same findings for each earlier sweep kept in EARLIER."""
+    """The same findings for each earlier sweep kept in EARLIER (``--earlier``)."""
     out = ""
     for path in EARLIER:
         if path.is_file():
@@ -403,13 +412,14 @@ def write_doc(data: dict, path: Path) -> None:
         "below 1 is inside the bed-to-bed noise. Wall time: soak only, one thread, two runs at a time "
         f"on {data['machine']} (load {data['load_average']} at the end).\n\n"
         f"![speed against accuracy, SR 2 bed](../benchmarks/results/bed_accuracy.png)\n\n{table(data)}\n\n"
-        f"Findings (computed from the table):\n\n{findings(data)}\n\n{earlier_sweep()}{READING}\n")
+        f"Findings (computed from the table):\n\n{findings(data)}\n\n{EARLIER_NOTE}\n\n{READING}\n")
     print(f"wrote {path}")
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--from-json", action="store_true", help="chart the saved results, run nothing")
+    p.add_argument("--earlier", action="store_true", help="print the earlier sweeps' findings, run nothing")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--soak", type=float, default=0.0, help="soak time (s); default the case's 20 s")
     p.add_argument("--rerun", action="store_true", help="rerun settings already in the JSON")
@@ -425,6 +435,9 @@ def main() -> int:
         bed, out, overrides = args.soak_one
         result = soak(Path(bed), json.loads(overrides), Path(out))
         (Path(out) / "bed_accuracy.json").write_text(json.dumps(result))
+        return 0
+    if args.earlier:
+        print(earlier_sweep(), end="")
         return 0
     saved = json.loads(args.json.read_text()) if args.json.is_file() else {}
     data = saved if args.from_json else run_all(args, saved)

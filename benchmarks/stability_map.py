@@ -2,8 +2,8 @@
 on at speed v, for dt from 1 % to 300 % of its Rayleigh time T_R, in f64 and in f32
 (each precision in its own process).  Prints, per dt, the rebound speed's error against
 the input restitution (e = 0.5), the peak overlap against the finest step's (damping
-makes it about 21 % below the elastic Hertz value), and whether the impact gained
-energy; writes a chart.
+puts it below the elastic Hertz value; by how much: docs/stability.md), and whether the
+impact gained energy; writes a chart.
 
     python benchmarks/stability_map.py [--speeds 0.1 1.0] [--precision f64 --precision f32]
     python benchmarks/stability_map.py --from-json     # redraw from the saved results

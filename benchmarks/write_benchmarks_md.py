@@ -1,6 +1,9 @@
-"""Regenerate BENCHMARKS.md: runs the engine benchmark (`taichi-dem bench`), then
-writes its table with the machine and load, followed by the render and LIGGGHTS
-sections kept in docs/.
+"""Regenerate BENCHMARKS.md: runs the engine benchmark (`taichi-dem bench`) and
+benchmarks/taichi_cpu.py, then writes their tables with the machine and load, followed
+by the sections kept in docs/ (DOC_SECTIONS: the reading of the engine tables, the
+stability map, the bed chart, the LIGGGHTS comparison, the render timings).  With
+--from-json nothing is measured: the page and the scaling chart are rewritten from the
+saved results.
 
     python benchmarks/write_benchmarks_md.py            # measure, then write
     python benchmarks/write_benchmarks_md.py --group size_ratio   # rerun one group
@@ -22,9 +25,15 @@ CHART = RESULTS.with_name("engine_scaling.png")
 INTRO = """# Benchmarks
 
 Regenerate with `python benchmarks/write_benchmarks_md.py` (engine: `taichi-dem bench`;
-renders: `python benchmarks/render_bench.py`; LIGGGHTS: `python benchmarks/vs_liggghts.py`).
-Machines are noisy: every figure below comes with the load average when it was taken,
-and comparisons are made inside one script run.
+renders: `python benchmarks/render_bench.py`; LIGGGHTS: `python benchmarks/vs_liggghts.py`;
+the bed chart: `python benchmarks/bed_accuracy.py`; the stability map:
+`python benchmarks/stability_map.py`). `python benchmarks/write_benchmarks_md.py --from-json
+benchmarks/results/engine.json` rewrites this page from the saved results without
+measuring. Machines are noisy: every figure below comes with the load average when it
+was taken, and comparisons are made inside one script run. This page holds the current
+figures and how to read them; the history of the experiments behind them (earlier
+engines, earlier runs, changes tried and not kept) is in dated notes,
+[docs/notes/](docs/notes/README.md).
 
 ## Engine: particle-steps per second and where a step goes
 
@@ -54,6 +63,16 @@ GROUP_TITLES = {
     "million": "A million spheres (simple cubic lattice of 2 mm spheres, compressing under gravity)",
     "precision": "f64 against f32 (each bed's two runs back to back; accuracy: docs/stability.md, bed chart)",
 }
+
+
+# The docs/ pages appended after the tables, in order.
+DOC_SECTIONS = (
+    "engine-benchmarks.md",  # how to read the engine tables; what measurement chose each default
+    "stability.md",  # the time step's stability map (impacts) and f32 far from the origin
+    "bed-accuracy.md",  # speed against accuracy on the SR 2 bed (benchmarks/bed_accuracy.py writes it)
+    "liggghts-comparison.md",  # taichi_dem against LIGGGHTS 3.8
+    "render-benchmarks.md",  # renders and frame writing
+)
 
 
 def engine_section(data: dict) -> str:
@@ -161,10 +180,8 @@ def main() -> int:
     if "groups" in data:
         scaling_chart(data, CHART)
     parts = [INTRO, engine_section(data)]
-    notes = ROOT / "docs" / "engine-benchmark-notes.md"
-    for extra in (notes, ROOT / "docs" / "stability.md", ROOT / "docs" / "bed-accuracy.md",
-                  ROOT / "docs" / "liggghts-comparison.md",
-                  ROOT / "docs" / "render-benchmarks.md"):
+    for name in DOC_SECTIONS:
+        extra = ROOT / "docs" / name
         if extra.is_file():  # docs/ pages link relative to docs/; BENCHMARKS.md sits at the top
             parts.append(extra.read_text().replace("](../", "]("))
     (ROOT / "BENCHMARKS.md").write_text("\n".join(parts))
