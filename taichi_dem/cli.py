@@ -14,7 +14,7 @@ import argparse
 import importlib
 import sys
 
-from .errors import UserError
+from .errors import Interrupted, UserError
 
 # Modules that register sub-commands, in the order they appear in --help.
 COMMAND_MODULES = [
@@ -92,6 +92,9 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"taichi-dem {args.command}: error: {exc.filename}: {exc.strerror}", file=sys.stderr)
         return 2
+    except Interrupted as exc:  # a soak stopped by SIGINT or SIGTERM, with its checkpoint
+        print(f"taichi-dem {args.command}: {exc}", file=sys.stderr)
+        return 128 + exc.signal_number
     except KeyboardInterrupt:
         print(f"taichi-dem {args.command}: interrupted; outputs written so far are kept",
               file=sys.stderr)

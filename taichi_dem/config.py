@@ -185,6 +185,10 @@ class OutputSettings:
     renders: bool = True
     plots: bool = True
     preparation_frames: bool = True
+    # wall-clock seconds between checkpoints of a soak (checkpoint.py); 0: only on
+    # SIGINT and SIGTERM
+    checkpoint_interval: float = field(default=300.0, metadata={"check": _check(
+        lambda v: v >= 0 and math.isfinite(v), "a wall time >= 0 in s (0: checkpoints only when stopped)")})
 
 
 @dataclass(frozen=True)

@@ -198,11 +198,7 @@ class Engine:
         soak_start + (steps_done_before + s) dt."""
         if steps <= 0:
             return
-        # Launches of at most execution.steps_per_launch steps: long enough that a fused
-        # launch's cost vanishes, short enough that Ctrl-C and progress stay live.
-        chunk = self.case.execution.steps_per_launch
-        if self.sorting:
-            chunk = min(chunk, self.case.execution.sort_interval)
+        chunk = self.launch_length()
         done = 0
         while done < steps:
             n = min(chunk, steps - done)
@@ -211,6 +207,15 @@ class Engine:
             self.launch(self.stepper, n, soak_start, dt, swelling_on)
             done += n
             self.steps_since_sort += n
+
+    def launch_length(self) -> int:
+        """Steps per launch: execution.steps_per_launch (long enough that a fused
+        launch's cost vanishes, short enough that Ctrl-C and progress stay live), and
+        no more than the sorting interval when the host sorts."""
+        chunk = self.case.execution.steps_per_launch
+        if self.sorting:
+            chunk = min(chunk, self.case.execution.sort_interval)
+        return chunk
 
     def launch(self, launcher, steps, soak_start, dt, swelling_on) -> None:
         """``steps`` steps of a launcher's list in this engine's mode; raises when a

@@ -19,3 +19,12 @@ class StabilityError(UserError):
 
 class CapacityError(UserError):
     """A fixed-size buffer (neighbour list) overflowed; the message gives the option to raise."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """The run was stopped by a signal (SIGINT or SIGTERM); ``signal_number`` says which.
+    The CLI exits with 128 + that number, as a shell reports a process a signal ended."""
+
+    def __init__(self, signal_number: int, message: str = ""):
+        super().__init__(message)
+        self.signal_number = signal_number

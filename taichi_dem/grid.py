@@ -167,6 +167,13 @@ class NeighbourGrid:
         self.springs.fill(0.0)
         self.request_rebuild()
 
+    def checkpoint_fields(self) -> dict:
+        """Every field a checkpoint must restore (checkpoint.py), by name: the lists,
+        their springs and build records, the cells and skin of the last build."""
+        names = ("neighbour_count", "neighbours", "springs", "x_at_build", "r_at_build", "cells_per_axis",
+                 "cell_size", "skin", "skin_used", "overflow_needed", "rebuild_count")
+        return {name: getattr(self, name) for name in names}
+
     def overflow(self) -> int:
         """The list length a sphere needed beyond the capacity (0: none)."""
         return int(self.overflow_needed[None])

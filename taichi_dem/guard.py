@@ -134,5 +134,11 @@ class StabilityCheck:
         self.guard.check(sample.snapshot, sample.measures, f"soaking time {sample.time:.6g} s (step {sample.step})",
                          sample.dt, self.case.rayleigh_time(sample.time))
 
+    def bookmark(self):
+        return self.guard.energy_budget  # set from the bed the soak started with
+
+    def resume(self, bookmark):
+        self.guard.energy_budget = float(bookmark)
+
     def close(self) -> None:
         pass

@@ -12,24 +12,41 @@ Order of work in :meth:`Simulation.run`:
      overlapping pairs, measures) and hand it to each operation that fires then, in
      order;
   4. close the operations and mark the run complete.
-A failure (instability, overflow, interrupt) marks run.json failed with its message;
-everything already written stays.  Renders and plots are the run command's
-(commands/run.py), drawn from the finished folder.
+Between launches, at most every ``output.checkpoint_interval`` of wall time and when
+SIGINT or SIGTERM arrives, the soak writes a checkpoint (checkpoint.py); a stopped
+run is marked "interrupted" and ``run(..., resume=True)`` continues it bit for bit.
+A failure (instability, overflow) marks run.json failed with its message; everything
+already written stays.  Renders and plots are the run command's (commands/run.py),
+drawn from the finished folder.
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
+import signal
 import sys
+import threading
 import time as wallclock
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .config import Case, load_case
-from .errors import UserError
-from .runtime import ensure_taichi
+from .errors import Interrupted, UserError
+from .runtime import cpu_threads, ensure_taichi
 
 log = logging.getLogger("taichi_dem")
+
+
+@dataclass
+class SoakPosition:
+    """Where a soak stands: the index of the next output time to sample and, inside
+    the interval leading to it, its start time, its steps and the steps done."""
+    output: int = 0
+    interval_start: float = 0.0
+    interval_steps: int = 0
+    interval_done: int = 0
 
 
 class Simulation:
@@ -48,6 +65,8 @@ class Simulation:
         self.preparation_time = 0.0  # simulated settling time (s)
         self.rng = np.random.default_rng(self.case.seed)
         self.operations: list = []
+        self.position = SoakPosition()
+        self._stop_signal = 0  # set by a SIGINT or SIGTERM during the soak
         if self.case.preparation.method == "explicit":
             self._load_explicit()  # nothing to prepare: the bed is given
             self.prepared = True
@@ -182,25 +201,35 @@ class Simulation:
         ops.append(status)
         return [op for op in ops if op is not None]
 
-    def run(self, out_dir=None, progress: bool | None = None) -> Path:
+    def run(self, out_dir=None, progress: bool | None = None, resume: bool = False) -> Path:
         """Prepare (if needed) and soak to time.soak, writing the run folder
-        (default runs/<case name>/).  Returns the folder."""
+        (default runs/<case name>/); ``resume``: continue the soak of that folder
+        from its checkpoint instead.  Returns the folder."""
         from .io.writers import RunStatusWriter
 
         case = self.case
         out = Path(out_dir) if out_dir else Path("runs") / case.name
         out.mkdir(parents=True, exist_ok=True)
-        handler = _open_log(out / "run.log")
+        handler = _open_log(out / "run.log", append=resume)
         status = RunStatusWriter(None, out, self.meta())
         try:
-            self._write_case(out)
-            self._prepare_for_run(out)
-            self.operations = self.default_operations(out, status)
-            wall = self._soak(_Progress(case.time.soak, enabled=progress))
-            log.info("soaked %.4g s in %d steps, %.2f s wall time (%.3g particle-steps/s), %d rebuilds",
-                     self.time, self.step_count, wall, self.step_count * case.particle_count() / max(wall, 1e-9),
-                     int(self.engine.grid.rebuild_count[None]))
-            status.finish("complete", wall_time=wall)
+            with _signals_stop(self):
+                self._write_case(out)
+                bookmarks = self._resume_from(out) if resume else None
+                self._prepare_for_run(out)
+                self.operations = self.default_operations(out, status)
+                for op, bookmark in zip(self.operations, bookmarks or ()):
+                    op.resume(bookmark)
+                wall = self._soak(out, _Progress(case.time.soak, enabled=progress))
+                log.info("soaked %.4g s in %d steps, %.2f s wall time (%.3g particle-steps/s), %d rebuilds",
+                         self.time, self.step_count, wall,
+                         self.step_count * case.particle_count() / max(wall, 1e-9),
+                         int(self.engine.grid.rebuild_count[None]))
+                status.finish("complete", wall_time=wall)  # a signal from here on finds the run complete
+        except Interrupted as exc:
+            status.finish("interrupted", message=str(exc), signal=signal.Signals(exc.signal_number).name)
+            log.error("run interrupted: %s", exc)
+            raise
         except BaseException as exc:
             status.finish("failed", message=str(exc) or type(exc).__name__)
             log.error("run failed: %s", status.meta["message"])
@@ -211,6 +240,51 @@ class Simulation:
             log.removeHandler(handler)
             handler.close()
         return out
+
+    # ------------------------------------------------------------ checkpoints
+    def checkpoint_host_state(self) -> dict:
+        """What a checkpoint holds besides the device fields (checkpoint.py)."""
+        return {"case": self.case.to_dict(), "arch": self.arch, "precision": self.case.execution.precision,
+                "mode": self.engine.mode, "threads": cpu_threads(), "time": self.time, "step_count": self.step_count,
+                "dt": self.dt, "preparation_time": self.preparation_time, "rng": self.rng.bit_generator.state,
+                "steps_since_sort": self.engine.steps_since_sort, "position": dataclasses.asdict(self.position),
+                "operations": [type(op).__name__ for op in self.operations],
+                "bookmarks": [op.bookmark() for op in self.operations]}
+
+    def write_checkpoint(self, out: Path) -> None:
+        from . import checkpoint
+
+        started = wallclock.perf_counter()
+        path = checkpoint.write(out, self.engine, self.checkpoint_host_state())
+        log.info("checkpoint at soaking time %.6g s (step %d): %s, %.3g MB in %.3f s", self.time, self.step_count,
+                 path.name, path.stat().st_size / 1e6, wallclock.perf_counter() - started)
+
+    def _resume_from(self, out: Path) -> list:
+        """Load the folder's checkpoint (refusing one of another case or set-up) and
+        return the operations' bookmarks."""
+        from . import checkpoint
+
+        arrays, host = checkpoint.read(out)
+        differ = checkpoint.differing_keys(self.case.to_dict(), host["case"])
+        if differ:
+            raise UserError(f"the checkpoint in {out} is of another case: {', '.join(differ[:8])} differ; give the "
+                            "case the run was started with, or run it again with --overwrite")
+        mine = {"arch": self.arch, "precision": self.case.execution.precision, "mode": self.engine.mode,
+                "threads": cpu_threads()}
+        for key, value in mine.items():
+            if host[key] != value:
+                raise UserError(f"the checkpoint in {out} was written with {key} {host[key]}, this run has {value}: "
+                                f"resume with the same {key} (--arch / --threads / execution.mode) for results equal "
+                                "to an uninterrupted run")
+        checkpoint.restore(self.engine, arrays)
+        self.time, self.step_count, self.dt = host["time"], host["step_count"], host["dt"]
+        self.preparation_time = host["preparation_time"]
+        self.rng.bit_generator.state = host["rng"]
+        self.engine.steps_since_sort = host["steps_since_sort"]
+        self.position = SoakPosition(**host["position"])
+        self.prepared = True
+        log.info("resumed from the checkpoint at soaking time %.6g s (step %d)", self.time, self.step_count)
+        return host["bookmarks"]
 
     def _write_case(self, out: Path) -> None:
         import tomli_w
@@ -230,28 +304,90 @@ class Simulation:
         self.prepare(frames)
         log.info("prepared in %.2f s wall time", wallclock.perf_counter() - started)
 
-    def _soak(self, bar) -> float:
-        """Step from output time to output time, handing each sample to the operations
-        that fire; returns the wall time."""
+    def _soak(self, out: Path, bar) -> float:
+        """From output time to output time: advance the interval's steps, then hand a
+        sample to each operation that fires; returns the wall time."""
         from .schedule import merged_times, steps_between
 
         end = self.case.time.soak
-        started = wallclock.perf_counter()
-        for k, target in enumerate(merged_times([op.trigger for op in self.operations if op.trigger], end)):
-            if k > 0:
+        started = last_checkpoint = wallclock.perf_counter()
+        times = merged_times([op.trigger for op in self.operations if op.trigger], end)
+        while self.position.output < len(times):
+            k = self.position.output
+            if k > 0 and self.position.interval_steps == 0:
                 self.dt = self.current_time_step()
-                self.step(steps_between(self.time, target, self.dt))
-            due = [op for op in self.operations if op.trigger is None or op.trigger.fires(target, end)]
+                self.position = SoakPosition(k, self.time, steps_between(self.time, times[k], self.dt), 0)
+            while self.position.interval_done < self.position.interval_steps:
+                self._advance_in_interval()
+                last_checkpoint = self._checkpoint_if_due(out, last_checkpoint)
+            due = [op for op in self.operations if op.trigger is None or op.trigger.fires(times[k], end)]
             sample = self.sample()
             for op in due:
                 op.write(sample)
+            self.position = SoakPosition(k + 1)
             bar.update(self.time, self.step_count, wallclock.perf_counter() - started)
+            last_checkpoint = self._checkpoint_if_due(out, last_checkpoint)
         bar.close()
         return wallclock.perf_counter() - started
 
+    def _advance_in_interval(self) -> None:
+        """One launch's worth of the current interval's steps.  The soaking time stays
+        interval start + steps done x dt, so that a resumed interval steps through the
+        same times as an uninterrupted one."""
+        p = self.position
+        n = min(self.engine.launch_length(), p.interval_steps - p.interval_done)
+        self.engine.advance(n, p.interval_start, self.dt, True, steps_done_before=p.interval_done)
+        p.interval_done += n
+        self.step_count += n
+        self.time = p.interval_start + p.interval_done * self.dt
 
-def _open_log(path: Path) -> logging.Handler:
-    handler = logging.FileHandler(path, mode="w")
+    def _checkpoint_if_due(self, out: Path, last: float) -> float:
+        """Write a checkpoint when the interval has passed or a stop was asked for
+        (then stop); returns the time of the last checkpoint."""
+        every = self.case.output.checkpoint_interval
+        now = wallclock.perf_counter()
+        if self._stop_signal or (every > 0 and now - last >= every):
+            self.write_checkpoint(out)
+            last = now
+        if self._stop_signal:
+            name = signal.Signals(self._stop_signal).name
+            raise Interrupted(self._stop_signal, f"stopped by {name} at soaking time {self.time:.6g} s (step "
+                                                 f"{self.step_count}); checkpoint written: continue with "
+                                                 f"taichi-dem run CASE --out {out} --resume")
+        return last
+
+
+class _signals_stop:
+    """While soaking, SIGINT and SIGTERM ask the simulation to checkpoint and stop at
+    the end of the current launch; before the soak (preparation) they stop at once.
+    Only in the main thread (elsewhere Python cannot install handlers)."""
+
+    def __init__(self, sim: Simulation):
+        self.sim = sim
+        self.previous = {}
+
+    def _handle(self, signum, frame):
+        if self.sim.operations:  # soaking: stop at a launch boundary
+            self.sim._stop_signal = signum
+        else:
+            raise Interrupted(signum, f"stopped by {signal.Signals(signum).name} while preparing the bed "
+                                      "(no checkpoint before the soak starts)")
+
+    def __enter__(self):
+        self.sim._stop_signal = 0
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                self.previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+        return False
+
+
+def _open_log(path: Path, append: bool = False) -> logging.Handler:
+    handler = logging.FileHandler(path, mode="a" if append else "w")
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
     log.addHandler(handler)
     log.setLevel(logging.INFO)

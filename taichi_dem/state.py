@@ -84,6 +84,10 @@ class ParticleState:
                           np.ascontiguousarray(species, dtype=np.int32))
         self.active[None] = start + n
 
+    def checkpoint_fields(self) -> dict:
+        """Every field a checkpoint must restore (checkpoint.py), by name."""
+        return {**{name: getattr(self, name) for name in self.PER_SPHERE}, "active": self.active}
+
     @property
     def active_count(self) -> int:
         return int(self.active[None])

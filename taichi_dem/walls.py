@@ -50,6 +50,10 @@ class Walls:
     def initialise(self) -> None:
         self.forget()
 
+    def checkpoint_fields(self) -> dict:
+        """Every field a checkpoint must restore (checkpoint.py), by name."""
+        return {"springs": self.springs, "near": self.near}
+
     def forget(self) -> None:
         """No wall history, and every wall listed until the next build."""
         self.springs.fill(0.0)

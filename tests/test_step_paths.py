@@ -6,13 +6,18 @@ build) and on a hashed grid with host-side spatial sorting, and compared sphere 
 sphere (positions, velocities, spins) and pair by pair (listed pairs and springs).
 
 Until the first contacts the two are bit-identical (checked at 10 steps).  After
-that they differ by round-off only: the parallel pair loop adds each pair's force to
-both spheres with atomics, in the order the threads reach them, and the sums differ
-in the last bits; contacts amplify that.  Measured on this bed (2 threads), after
-300 steps: positions 0.8-1.9e-11 radii, velocities 2-5e-11 of the largest speed,
-spins 1.4e-11 of the largest spin, springs 2e-9 of the largest spring, the same
+that they differ by round-off only: the two launchers compile the same phases into
+different kernels (one loop over many steps against one kernel per run of phases),
+and Taichi compiles with fast math, so the compiler may contract and order the
+floating-point operations of the contact law differently in each; on more threads,
+and on a GPU, the parallel pair loop's atomic additions also sum in the order the
+threads reach them.  Contacts amplify the last-bit differences.  Measured on this bed,
+after 300 steps: positions 0.8-1.9e-11 radii, velocities 2-5e-11 of the largest
+speed, spins 1.4e-11 of the largest spin, springs 2e-9 of the largest spring, the same
 pairs listed and the same 97 rebuilds; the differences grow about 100x per 300 steps
 (4e-9 radii at 1,000 steps).  The bounds below sit 50-100x above the measured values.
+A planted fault in either launcher (an extra half kick, a kick merged twice or not at
+all) moves velocities by g dt / 2 per step, orders of magnitude beyond the bounds.
 """
 import numpy as np
 import pytest

@@ -1,4 +1,5 @@
-"""``taichi-dem run CASE [--out DIR] [--set KEY=VALUE ...] [--overwrite]``: prepare, soak, write."""
+"""``taichi-dem run CASE [--out DIR] [--set KEY=VALUE ...] [--overwrite | --resume]``: prepare, soak,
+write (or continue a stopped run from its checkpoint)."""
 from __future__ import annotations
 
 import argparse
@@ -21,6 +22,9 @@ def register(subparsers) -> None:
                    help="run folder (default runs/<case name>/)")
     p.add_argument("--overwrite", action="store_true",
                    help="write into the run folder even if it holds an earlier run")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in the folder from its last checkpoint (after a kill, Ctrl-C or a "
+                        "scheduler's time limit); the case must be the one the run was started with")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    type=arguments.override,
                    help="override a case entry by dotted key, e.g. --set time.soak=2 (repeatable)")
@@ -30,13 +34,29 @@ def register(subparsers) -> None:
     p.set_defaults(func=run_command)
 
 
-def refuse_earlier_run(out: Path, overwrite: bool) -> None:
-    """A folder that holds a run (its run.json) is written into only with --overwrite."""
+def refuse_earlier_run(out: Path, overwrite: bool, resume: bool = False) -> None:
+    """A folder that holds a run (its run.json) is written into only with --overwrite,
+    or continued with --resume (which needs a run that did not complete)."""
+    import json
+
     from ..io.run_folder import META_NAME
 
-    if not overwrite and (out / META_NAME).is_file():
+    meta_path = out / META_NAME
+    if overwrite and resume:
+        raise UserError("--overwrite starts the run again and --resume continues it: give one of them")
+    if resume:
+        if not meta_path.is_file():
+            raise UserError(f"{out} holds no run to resume ({META_NAME} is missing); run the case without --resume")
+        try:
+            status = json.loads(meta_path.read_text()).get("status")
+        except (OSError, ValueError, AttributeError):
+            status = None
+        if status == "complete":
+            raise UserError(f"the run in {out} is complete: nothing to resume")
+        return
+    if not overwrite and meta_path.is_file():
         raise UserError(f"{out} already holds a run ({META_NAME}); give --overwrite to replace it, "
-                        "or --out another folder")
+                        "--resume to continue it, or --out another folder")
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -44,18 +64,21 @@ def run_command(args: argparse.Namespace) -> int:
 
     case = load_case(args.case, overrides=args.overrides)
     out = Path(args.out) if args.out else Path("runs") / case.name
-    refuse_earlier_run(out, args.overwrite)
-    out = run_case(case, out, arch=args.arch, threads=args.threads, progress=False if args.no_progress else None)
+    refuse_earlier_run(out, args.overwrite, args.resume)
+    out = run_case(case, out, arch=args.arch, threads=args.threads, progress=False if args.no_progress else None,
+                   resume=args.resume)
     print(f"run folder: {out}")
     return 0
 
 
-def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress: bool | None = None) -> Path:
-    """Prepare and soak a case into the run folder ``out``, then draw its default
-    renders and plots (what ``taichi-dem run`` does after checking its arguments)."""
+def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress: bool | None = None,
+             resume: bool = False) -> Path:
+    """Prepare and soak a case into the run folder ``out`` (``resume``: continue its
+    soak from the folder's checkpoint), then draw its default renders and plots (what
+    ``taichi-dem run`` does after checking its arguments)."""
     from ..simulation import Simulation
 
-    out = Simulation(case, arch=arch, threads=threads).run(out, progress=progress)
+    out = Simulation(case, arch=arch, threads=threads).run(out, progress=progress, resume=resume)
     draw_defaults(out, case)
     return out
 

@@ -38,6 +38,7 @@ class CsvLog:
     def __init__(self, path: str | Path, columns: list[str] | None = None):
         self.path = Path(path)
         self.columns = columns
+        self.rows = 0
         self._fh = None
         self._writer = None
 
@@ -50,6 +51,29 @@ class CsvLog:
             self._writer.writeheader()
         self._writer.writerow({k: _fmt(row.get(k)) for k in self.columns})
         self._fh.flush()
+        self.rows += 1
+
+    def resume(self, rows: int) -> None:
+        """Continue a table written earlier: keep its header and first ``rows`` rows
+        (rows written after a checkpoint are dropped, so none appears twice), then
+        append."""
+        self.close()
+        if rows == 0:
+            self.rows = 0
+            return
+        with open(self.path, newline="") as fh:
+            lines = list(csv.reader(fh))
+        if len(lines) < rows + 1:
+            raise UserError(f"{self.path} holds {len(lines) - 1} rows, fewer than the {rows} the checkpoint "
+                            "recorded; the run folder was changed since: run it again with --overwrite")
+        self.columns = self.columns or lines[0]
+        tmp = self.path.with_suffix(self.path.suffix + ".tmp")
+        with open(tmp, "w", newline="") as fh:
+            csv.writer(fh).writerows(lines[:rows + 1])
+        os.replace(tmp, self.path)
+        self._fh = open(self.path, "a", newline="")
+        self._writer = csv.DictWriter(self._fh, fieldnames=self.columns, extrasaction="ignore")
+        self.rows = rows
 
     def close(self) -> None:
         if self._fh is not None:

@@ -104,13 +104,30 @@ class PvdSeries:
         self.frame_dir = self.pvd_path.parent / frame_dir
         self.frame_dir.mkdir(parents=True, exist_ok=True)
         self.stem = stem
-        # A new series in an old folder: frames of an earlier series would otherwise
-        # linger beside the new ones (the .pvd would not list them, ParaView users might).
-        for stale in self.frame_dir.glob(f"{stem}_*.vtp"):
-            stale.unlink()
         self.entries: list[tuple[float, str]] = []
+        # A new series in an old folder: frames of an earlier series would otherwise
+        # linger beside the new ones (the .pvd would not list them, ParaView users
+        # might); removed before the first frame, unless the series is resumed.
+        self._fresh = True
+
+    def _remove_frames_from(self, index: int) -> None:
+        for stale in self.frame_dir.glob(f"{self.stem}_*.vtp"):
+            number = stale.stem.rsplit("_", 1)[-1]
+            if not number.isdigit() or int(number) >= index:
+                stale.unlink()
+
+    def resume(self, entries: list) -> None:
+        """Continue a series written earlier from its first ``entries`` (time, file):
+        frames written after them (after a checkpoint) are removed."""
+        self.entries = [(float(t), str(rel)) for t, rel in entries]
+        self._fresh = False
+        self._remove_frames_from(len(self.entries))
+        self._write_pvd()
 
     def append(self, time: float, snapshot: dict) -> Path:
+        if self._fresh:
+            self._remove_frames_from(0)
+            self._fresh = False
         index = len(self.entries)
         frame = self.frame_dir / f"{self.stem}_{index:06d}.vtp"
         write_frame(frame, snapshot)

@@ -1,5 +1,8 @@
 """Scheduled writers of a run folder: operations (simulation.py) with a trigger,
-``write(sample)`` (schedule.Sample) and ``close()``; none changes the simulation."""
+``write(sample)`` (schedule.Sample) and ``close()``; none changes the simulation.
+Each also has ``bookmark()`` (plain data: how far it has written, for a checkpoint)
+and ``resume(bookmark)`` (continue from there after a restart, dropping anything
+written after the bookmark)."""
 from __future__ import annotations
 
 import logging
@@ -22,6 +25,12 @@ class FrameWriter:
     def write(self, sample):
         self.series.append(sample.time, sample.snapshot)
 
+    def bookmark(self):
+        return [list(e) for e in self.series.entries]
+
+    def resume(self, bookmark):
+        self.series.resume(bookmark)
+
     def close(self):
         pass
 
@@ -35,6 +44,12 @@ class DiagnosticsWriter:
 
     def write(self, sample):
         self.log.append(sample.row())
+
+    def bookmark(self):
+        return self.log.rows
+
+    def resume(self, bookmark):
+        self.log.resume(bookmark)
 
     def close(self):
         self.log.close()
@@ -56,6 +71,13 @@ class IndexWriter:
                                   contacts=sample.contacts)
         if values is not None:
             self.log.append(values)
+
+    def bookmark(self):
+        return {"rows": self.log.rows, "reference": self.tracker.reference}
+
+    def resume(self, bookmark):
+        self.tracker.reference = bookmark["reference"]
+        self.log.resume(bookmark["rows"])
 
     def close(self):
         self.log.close()
@@ -80,6 +102,13 @@ class RunStatusWriter:
 
     def write(self, sample):
         self.meta["frames"] = self.meta.get("frames", 0) + 1
+        write_json_atomic(self.path, self.meta)
+
+    def bookmark(self):
+        return self.meta.get("frames", 0)
+
+    def resume(self, bookmark):
+        self.meta["frames"] = bookmark
         write_json_atomic(self.path, self.meta)
 
     def finish(self, status: str, **fields) -> None:

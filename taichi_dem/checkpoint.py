@@ -1,0 +1,109 @@
+"""Checkpoints of a soak: everything a run needs to continue exactly where it was.
+
+A checkpoint (``checkpoint.npz`` in the run folder) holds
+- the device state: each owner's checkpoint fields (the particles, the walls' springs
+  and lists, the neighbour lists with their springs and build records, the grid's
+  skin bookkeeping), read back bit for bit;
+- the host state as JSON: the soaking clock (time, steps, dt, where inside the current
+  output interval), the random generator, the sorting clock, the preparation time, the
+  case, the arch, precision, mode and thread count, and each operation's bookmark (how
+  far each file was written).
+It is written to ``checkpoint.npz.tmp``, flushed to disk and renamed over the previous
+one, so a kill at any moment leaves the previous checkpoint or the new one, whole.
+
+Resuming on the same arch, precision, mode and thread count continues bit for bit as
+the uninterrupted run would have: the steps after the checkpoint are the same launches
+from the same state.  A different arch or precision is refused (the fields' types and
+kernels differ); a different mode or thread count is refused too, because the parallel
+pair loop sums forces in a thread-dependent order and the result would drift from the
+uninterrupted run by round-off (test_step_paths.py measures how far).
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+
+CHECKPOINT_NAME = "checkpoint.npz"
+HOST_KEY = "__host__"
+FORMAT = 1
+
+
+def device_fields(engine) -> dict:
+    """Every field the step carries from one step to the next, by a stable name."""
+    out = {}
+    for owner_name, owner in (("state", engine.state), ("walls", engine.walls), ("grid", engine.grid)):
+        for name, field in owner.checkpoint_fields().items():
+            out[f"{owner_name}.{name}"] = field
+    return out
+
+
+def write(folder: Path, engine, host: dict) -> Path:
+    """Write the run's checkpoint atomically; returns its path."""
+    path = Path(folder) / CHECKPOINT_NAME
+    tmp = path.with_name(path.name + ".tmp")
+    arrays = {name: field.to_numpy() for name, field in device_fields(engine).items()}
+    arrays[HOST_KEY] = np.frombuffer(json.dumps({"format": FORMAT, **host}, default=_plain).encode(), dtype=np.uint8)
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    return path
+
+
+def read(folder: Path) -> tuple[dict, dict]:
+    """(device arrays by name, host state) of a run folder's checkpoint."""
+    path = Path(folder) / CHECKPOINT_NAME
+    if not path.is_file():
+        raise UserError(f"{folder} holds no checkpoint ({CHECKPOINT_NAME}) to resume from; run the case again "
+                        "with --overwrite")
+    try:
+        with np.load(path) as data:
+            arrays = {name: data[name] for name in data.files}
+        host = json.loads(bytes(arrays.pop(HOST_KEY)).decode())
+    except (OSError, ValueError, KeyError) as exc:
+        raise UserError(f"{path} cannot be read ({exc}); run the case again with --overwrite") from None
+    if host.get("format") != FORMAT:
+        raise UserError(f"{path} is of checkpoint format {host.get('format')}, not {FORMAT}; run the case again "
+                        "with --overwrite")
+    return arrays, host
+
+
+def restore(engine, arrays: dict) -> None:
+    """Load the device state of a checkpoint into an engine built for the same case."""
+    fields = device_fields(engine)
+    missing = sorted(set(fields) ^ set(arrays))
+    if missing:
+        raise UserError(f"the checkpoint does not fit this engine (fields {', '.join(missing)}); run the case "
+                        "again with --overwrite")
+    for name, field in fields.items():
+        values = arrays[name]
+        if values.shape != tuple(field.shape) + tuple(np.shape(field.to_numpy())[len(field.shape):]):
+            raise UserError(f"the checkpoint's {name} has shape {values.shape}, the engine's "
+                            f"{field.to_numpy().shape}; run the case again with --overwrite")
+        field.from_numpy(values)
+
+
+def differing_keys(a, b, prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two plain-data cases."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for key in sorted(set(a) | set(b)):
+            out += differing_keys(a.get(key), b.get(key), f"{prefix}{key}.")
+        return out
+    return [] if a == b else [prefix.rstrip(".")]
+
+
+def _plain(value):
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"cannot store {type(value).__name__} in a checkpoint")

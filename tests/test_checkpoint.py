@@ -1,0 +1,129 @@
+"""Checkpoints and resume (checkpoint.py, Simulation.run(resume=True), taichi-dem run
+--resume): a real ``taichi-dem run`` process is stopped (SIGKILL at some launch after
+a checkpoint, or SIGINT / SIGTERM), resumed with --resume, and its final frame and
+tables compared bit for bit with an uninterrupted run of the same case."""
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomli_w
+
+import taichi_dem
+from builders import generated_case
+from taichi_dem.io.run_folder import read_csv
+from taichi_dem.io.vtk_series import read_frame, read_pvd
+
+TABLES = ("diagnostics.csv", "indices.csv")
+WAIT_LIMIT = 300.0  # s: a guard against a hung process, never a pass condition
+
+
+def case_file(folder: Path, checkpoint_interval: float) -> Path:
+    case = generated_case(counts=(40, 6), soak=4.0, output=0.1)
+    case["output"]["checkpoint_interval"] = checkpoint_interval
+    path = folder / "case.toml"
+    path.write_text(tomli_w.dumps(case))
+    return path
+
+
+def start(case: Path, out: Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "taichi_dem", "run", str(case), "--out", str(out),
+                             "--no-progress", *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def finish(process: subprocess.Popen) -> tuple[int, str]:
+    _, err = process.communicate(timeout=WAIT_LIMIT)
+    return process.returncode, err
+
+
+def wait_for_checkpoints(out: Path, count: int, process: subprocess.Popen) -> None:
+    """Until run.log records ``count`` checkpoints (or the process ends: a failure)."""
+    deadline = time.monotonic() + WAIT_LIMIT
+    log = out / "run.log"
+    while time.monotonic() < deadline:
+        if log.is_file() and log.read_text().count("checkpoint at soaking time") >= count:
+            return
+        assert process.poll() is None, f"the run ended before its checkpoint {count}: {process.stderr.read()}"
+        time.sleep(0.02)
+    raise AssertionError("no checkpoint within the wait limit")
+
+
+def assert_same_run(a: Path, b: Path) -> None:
+    for table in TABLES:
+        assert (a / table).read_bytes() == (b / table).read_bytes(), table
+    frames_a, frames_b = read_pvd(a / "particles.pvd"), read_pvd(b / "particles.pvd")
+    assert [t for t, _ in frames_a] == [t for t, _ in frames_b]
+    last_a, last_b = read_frame(frames_a[-1][1]), read_frame(frames_b[-1][1])
+    for key in last_a:
+        np.testing.assert_array_equal(last_a[key], last_b[key], err_msg=key)
+    assert frames_a[-1][1].read_bytes() == frames_b[-1][1].read_bytes()
+    assert json.loads((b / "run.json").read_text())["status"] == "complete"
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("reference")
+    case = case_file(folder, checkpoint_interval=0.05)
+    code, err = finish(start(case, folder / "run"))
+    assert code == 0, err
+    return case, folder / "run"
+
+
+@pytest.mark.parametrize("stop", ["SIGKILL", "SIGTERM", "SIGINT"])
+def test_a_stopped_run_resumes_to_the_uninterrupted_result_bit_for_bit(uninterrupted, tmp_path, stop):
+    case, reference = uninterrupted
+    out = tmp_path / "run"
+    process = start(case, out)
+    wait_for_checkpoints(out, random.Random(stop).randint(1, 3), process)
+    process.send_signal(getattr(signal, stop))
+    code, err = finish(process)
+    meta = json.loads((out / "run.json").read_text())
+    if stop == "SIGKILL":
+        assert code == -signal.SIGKILL and meta["status"] == "running"
+    else:
+        assert code == 128 + getattr(signal, stop), err
+        assert meta["status"] == "interrupted" and meta["signal"] == stop, (meta, err)
+        assert "--resume" in err and "Traceback" not in err
+    rows = len(read_csv(out / "diagnostics.csv")["t"])
+    assert 0 < rows < len(read_csv(reference / "diagnostics.csv")["t"])  # stopped mid-soak
+    code, err = finish(start(case, out, "--resume"))
+    assert code == 0, err
+    assert_same_run(reference, out)
+
+
+def test_resume_refuses_another_case_naming_the_keys(uninterrupted, tmp_path):
+    case, reference = uninterrupted
+    out = tmp_path / "run"
+    process = start(case, out, "--set", "output.checkpoint_interval=0")
+    wait_for_frames(out, process)
+    process.send_signal(signal.SIGTERM)
+    assert finish(process)[0] == 128 + signal.SIGTERM
+    code, err = finish(start(case, out, "--resume", "--set", "seed=4", "--set", "time.soak=2.5"))
+    assert code == 2 and "Traceback" not in err
+    assert "seed" in err and "time.soak" in err
+
+
+def wait_for_frames(out: Path, process: subprocess.Popen, rows: int = 2) -> None:
+    deadline = time.monotonic() + WAIT_LIMIT
+    while time.monotonic() < deadline:
+        table = out / "diagnostics.csv"
+        if table.is_file() and table.read_text().count("\n") > rows:
+            return
+        assert process.poll() is None, process.stderr.read()
+        time.sleep(0.02)
+    raise AssertionError("no frames within the wait limit")
+
+
+def test_resume_and_overwrite_are_refused_where_they_do_not_apply(uninterrupted, tmp_path):
+    from taichi_dem.cli import main
+
+    case, reference = uninterrupted
+    assert main(["run", str(case), "--out", str(reference), "--resume"]) == 2  # complete: nothing to resume
+    assert main(["run", str(case), "--out", str(tmp_path / "none"), "--resume"]) == 2  # no run there
+    assert main(["run", str(case), "--out", str(reference), "--resume", "--overwrite"]) == 2
