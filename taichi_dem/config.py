@@ -25,11 +25,10 @@ EXECUTIONS = ("auto", "fused", "parallel")
 # Densest random packing a generated bed can reach: a bed whose spheres need more
 # volume than this fraction of the box cannot fit.
 RANDOM_CLOSE_PACKING = 0.64
-# f32 resolves a position to one ulp of its coordinate.  A 2 mm sphere's wall impact at
-# 0.01-0.1 m/s rebounds within 0.9 % of its f64 value up to an ulp of 1.2e-4 radii (3 m
-# from the origin), 1.1 % at 4.8e-4 (10 m) and 3-11 % at 9.5e-4 (30 m)
-# (docs/stability.md).  f32 is refused where the box's farthest coordinate has an ulp
-# above this fraction of the smallest radius.
+# f32 resolves a position to one ulp of its coordinate; a slow sphere's impact drifts
+# from its f64 value as that ulp grows against its travel per step (measured:
+# docs/stability.md, "Where f32 stops being accurate").  f32 is refused where the box's
+# farthest coordinate has an ulp above this fraction of the smallest radius.
 F32_RESOLUTION_LIMIT = 2.5e-4
 
 

@@ -40,7 +40,7 @@ CELL_CLAMP = 1 << 20  # cell indices are clamped to +-2^20: a NaN or runaway pos
 # must not become an out-of-range index (that segfaults the CPU backend).
 
 
-DENSE_CELLS_PER_SPHERE = 16  # a dense build prefix-sums every cell (about 1 ns each)
+DENSE_CELLS_PER_SPHERE = 16  # a dense build prefix-sums every cell: this bound keeps that pass small
 # Rows of three cells (dz, dy offsets) holding a dense-grid sphere's partners j > i once
 # cells are in slot order: its own row (from the next slot on), then the four rows above.
 UPPER_ROWS = ((0, 0), (0, 1), (1, -1), (1, 0), (1, 1))
@@ -520,9 +520,9 @@ def estimate_capacity(radii_by_species_over_time, skin_fraction: float) -> int:
     Spheres of species b with centres within r_a + r_b + skin of a sphere of radius
     r_a number about (solid fraction) x shell volume / r_b^3; sized for the worst
     (smallest) neighbour species at solid fraction 1 (soft spheres overlapping by a
-    quarter of their radius pack beyond 0.74), then doubled plus 8.  A margin of 1.5x
-    at fraction 0.74 overflowed once in the study (kinetics k = 0.006, seed 3: 45
-    needed, 44 held), in a bed compressed by fast swelling.
+    quarter of their radius pack beyond 0.74), then doubled plus 8: a smaller margin
+    overflowed in one of the study's fast-swelling beds (BENCHMARKS.md, "Measurements
+    behind the defaults").
     """
     worst = 1
     for radii in radii_by_species_over_time:

@@ -20,9 +20,8 @@ from .analysis.percolation import bed_height
 from .packing import kinetic_energy
 
 MAX_OVERLAP_RATIO = 1.5
-# The largest dt / T_R measured stable: the SR 2 bed soaks 20 s at 0.4 and blows up at
-# 0.5 (T_R of the dry fines; 0.45 of the swollen T_R when it fails), 1 m/s impacts gain
-# energy from 0.5 (docs/stability.md).
+# The largest dt / T_R (T_R of the dry smallest sphere) measured stable on the study's
+# bed and in impacts (docs/stability.md).
 LARGEST_STABLE_FRACTION = 0.4
 ENERGY_GROWTH = 10.0
 

@@ -4,7 +4,7 @@ spring with Coulomb cap, with per-species-pair parameters tabulated once at set-
 Parameters per pair of species (a, b) and per species against the walls:
 Y* = 1 / ((1 - nu_a^2)/E_a + (1 - nu_b^2)/E_b),
 G* = 1 / (2 (2 - nu_a)(1 + nu_a)/E_a + 2 (2 - nu_b)(1 + nu_b)/E_b),
-beta from the pair's restitution, mu the pair's friction (SPEC.md section 1).
+beta from the pair's restitution, mu the pair's friction (docs/physics.md).
 """
 
 import numpy as np

@@ -5,8 +5,8 @@ nothing without cells).  Point-data arrays carry the names LIGGGHTS uses (``id``
 ``type``, ``radius``, ``v``, ``omega``, ``f``) plus ``species`` (0-based index into the
 case's species list) and ``mass``, so a LIGGGHTS user's ParaView state applies.
 
-vtk's XML writer is used because it measured about twice meshio's speed (zlib,
-100k spheres); frames are written with zlib level 1 compression.
+vtk's XML writer is used because it was the faster of vtk and meshio (BENCHMARKS.md,
+"Rendering"); frames are written with zlib level 1 compression.
 """
 from __future__ import annotations
 

@@ -3,8 +3,7 @@
 Each sphere is drawn at its true radius by ``vtkOpenGLSphereMapper``: one
 screen-aligned impostor per point whose fragment shader writes the exact sphere depth
 and normal, so intersections and shading are right and the cost is one quad per
-sphere (measured 0.3 s at 3k, about 3 s at 300k spheres in software rendering; polygon
-glyphs cost 5x more, see docs/render-benchmarks.md).  The mapper scales each point by
+sphere (timings against polygon glyphs: BENCHMARKS.md, "Rendering").  The mapper scales each point by
 the ``radius`` array (given to it as float32: a float64 scale array crashes VTK 9.7)
 and draws nothing unless the points carry vertex cells, which every frame has.
 
