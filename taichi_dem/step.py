@@ -241,8 +241,8 @@ class Launcher:
         """Up to ``steps`` steps, one kernel per run of phases; stops when halted."""
         last = len(self.units) - 1
         tick = self.counts_steps
-        if self.units[last][0] != "run":
-            raise ValueError("a step must end with a run of phases, not a group")
+        if tick and self.units[last][0] != "run":
+            raise ValueError("a step that counts must end with a run of phases, not a group")
         for _ in range(steps):
             for u, entry in enumerate(self.units):
                 if entry[0] == "run":
