@@ -40,7 +40,7 @@ from pathlib import Path
 
 from ..errors import UserError
 from .runs import COMPLETE, MISSING, OTHER_SETTINGS, BatchRun, safe_name
-from .task import EVENT_TOPIC, STAGING_NAME, run_task
+from .task import CHECKPOINT_NAME, EVENT_TOPIC, STAGING_NAME, adopt_interrupted, has_checkpoint, run_task
 from .timings import read_timings, write_timings
 
 RETRIES = 2
@@ -161,10 +161,12 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def plan(runs: list[BatchRun], overwrite: bool = False, echo=print) -> tuple[list[BatchRun], list[BatchRun]]:
-    """(complete runs to skip, runs to do).  Deletes the folders of the runs to do;
-    raises a UserError, deleting nothing, when a folder holds a complete run of another
-    case and ``overwrite`` is false."""
+def plan(runs: list[BatchRun], overwrite: bool = False, echo=print,
+         staging: Path | None = None) -> tuple[list[BatchRun], list[BatchRun]]:
+    """(complete runs to skip, runs to do).  Deletes the folders of the runs to do, but
+    moves an interrupted run that kept its checkpoint into ``staging`` for its task to
+    continue; raises a UserError, deleting nothing, when a folder holds a complete run
+    of another case and ``overwrite`` is false."""
     folders = [r.folder.resolve() for r in runs]
     if len(set(folders)) != len(folders):
         raise UserError("two runs of this call write into the same folder: "
@@ -181,11 +183,27 @@ def plan(runs: list[BatchRun], overwrite: bool = False, echo=print) -> tuple[lis
             skipped.append(run)
             echo(f"skip {run.key}: complete in {run.folder}")
             continue
-        if state != MISSING:
+        if state == "status 'interrupted'" and staging is not None and (run.folder / CHECKPOINT_NAME).is_file():
+            echo(f"resume {run.key} from its checkpoint ({state})")
+            adopt_interrupted(run.folder, staging, run.key)
+        elif state != MISSING:
             echo(f"{'overwrite' if state == OTHER_SETTINGS else 'rerun'} {run.key} from its start ({state})")
             shutil.rmtree(run.folder)
         todo.append(run)
     return skipped, todo
+
+
+def clear_staging(out: Path) -> None:
+    """Delete the staging folder's attempts, except those holding a checkpoint (a later
+    attempt of their run continues them); the folder itself once empty."""
+    staging = out / STAGING_NAME
+    if not staging.is_dir():
+        return
+    for attempt in staging.iterdir():
+        if not has_checkpoint(attempt):
+            shutil.rmtree(attempt, ignore_errors=True)
+    if not any(staging.iterdir()):
+        staging.rmdir()
 
 
 def _request(run: BatchRun, out: Path, options: ClusterOptions) -> dict:
@@ -214,7 +232,7 @@ class _Followed:
             self.attempts[key] = self.attempts.get(key, 0) + 1
             if key not in self.done:  # an event can arrive after its run's result
                 self.running[key] = msg.get("worker", "")
-            self.news.append(("start", key, msg.get("worker", ""), self.attempts[key]))
+            self.news.append(("start", key, msg.get("worker", ""), self.attempts[key], bool(msg.get("resumed"))))
 
     def finished(self, key: str) -> None:
         with self.lock:
@@ -244,8 +262,8 @@ def execute(runs: list[BatchRun], out, options: ClusterOptions | None = None, ec
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     with output_lock(out):
-        skipped, todo = plan(runs, overwrite, echo)
-        shutil.rmtree(out / STAGING_NAME, ignore_errors=True)  # attempts of earlier calls that were killed
+        clear_staging(out)  # attempts of earlier calls that were killed, but those that can be continued
+        skipped, todo = plan(runs, overwrite, echo, staging=out / STAGING_NAME)
         timings = read_timings(out)
         outcomes = {r.key: Outcome(r, "skipped", timings["runs"].get(r.key, {}).get("wall_s", math.nan))
                     for r in skipped}
@@ -263,7 +281,7 @@ def execute(runs: list[BatchRun], out, options: ClusterOptions | None = None, ec
                         if outcome.state == "complete":
                             timings["runs"][outcome.run.key] = _run_record(outcome, result)
                             write_timings(out, timings)
-        shutil.rmtree(out / STAGING_NAME, ignore_errors=True)
+        clear_staging(out)
         executed = [o for o in outcomes.values() if o.state != "skipped"]
         timings["invocations"].append({
             "finished": datetime.datetime.now().isoformat(timespec="seconds"),
@@ -283,7 +301,7 @@ def _run_record(outcome: Outcome, result: dict) -> dict:
     loads = result.get("load_average") or []
     return {"wall_s": outcome.wall_s, "finished": datetime.datetime.now().isoformat(timespec="seconds"),
             "code": result.get("code"), "host": result.get("host"), "worker": result.get("worker"),
-            "attempts": outcome.attempts,
+            "attempts": outcome.attempts, "resumed": bool(result.get("resumed")),
             "load_average_mean": (sum(loads) / len(loads)) if loads else None,
             "load_average_max": max(loads) if loads else None, **outcome.run.labels}
 
@@ -296,9 +314,11 @@ def _submit_and_follow(client, todo: list[BatchRun], out: Path, options: Cluster
     followed = _Followed()
     client.subscribe_topic(EVENT_TOPIC, followed.on_event)
     futures = {}
-    for run in sorted(todo, key=lambda r: -r.cost_estimate()):
+    by_key = {run.key: run for run in todo}
+    costs = {run.key: run.cost_estimate() for run in todo}
+    for run in sorted(todo, key=lambda r: -costs[r.key]):
         key = f"taichi_dem_run-{safe_name(run.key.replace('/', '_'))}-{uuid.uuid4().hex[:8]}"
-        future = client.submit(run_task, _request(run, out, options), key=key, priority=run.cost_estimate(),
+        future = client.submit(run_task, _request(run, out, options), key=key, priority=costs[run.key],
                                retries=RETRIES, pure=False)
         futures[future] = run
     remaining = set(futures)
@@ -311,10 +331,11 @@ def _submit_and_follow(client, todo: list[BatchRun], out: Path, options: Cluster
                 done, _ = wait(list(remaining), timeout=1.0, return_when="FIRST_COMPLETED")
             except TimeoutError:
                 done = set()
-            for kind, key, worker, attempt in followed.take_news():
-                run = next(r for r in todo if r.key == key)
+            for kind, key, worker, attempt, resumed in followed.take_news():
+                run = by_key[key]
+                notes = ([f"attempt {attempt}"] if attempt > 1 else []) + (["from its checkpoint"] if resumed else [])
                 echo(f"{'run ' if attempt == 1 else 'rerun'} {key} -> {run.folder} on {worker or 'a worker'}"
-                     + (f" (attempt {attempt})" if attempt > 1 else ""))
+                     + (f" ({', '.join(notes)})" if notes else ""))
             for future in done:
                 remaining.discard(future)
                 run = futures[future]

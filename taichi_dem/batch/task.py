@@ -12,18 +12,27 @@ The task starts a fresh process, ``python -m taichi_dem.batch.task --case ... --
 * a crash inside Taichi ends that run's process, not the worker.
 
 The price is the start of a Python process per run (docs/cluster.md gives the measured
-figure; ``benchmarks/run_isolation.py`` measures it).  The child dies with the worker
-that started it (``PR_SET_PDEATHSIG`` on Linux, and a watchdog that exits when its
-parent changes), so when a worker is killed its run stops too and the rerun Dask
-schedules elsewhere is the only one writing.
+figure; ``benchmarks/run_isolation.py`` measures it).  The child stops with the worker
+that started it: the kernel sends it SIGTERM when its parent dies (``PR_SET_PDEATHSIG``
+on Linux; a watchdog thread does the same when its parent changes), on which a soaking
+run writes its checkpoint and ends "interrupted" (a run still preparing its bed ends at
+once), so the rerun Dask schedules elsewhere is the only one writing.
 
 The run is written into a fresh staging folder ``OUT/.staging/<name>.<token>/run``
 beside an ``attempt.json`` (worker, host, process ids), and moved into its run folder
 with one ``rename`` when the child exits: a run folder is either absent or holds one
 attempt's whole output, and a complete run folder found there at that moment is never
-replaced.  A child killed by a signal raises :class:`RunInterrupted`, so Dask's
-``retries`` run it again; a child that fails on its own (a case error, an unstable
-bed) is a failed run, reported and not retried: it would fail the same way.
+replaced.  A child killed or stopped by a signal raises :class:`RunInterrupted`, so
+Dask's ``retries`` run it again; a child that fails on its own (a case error, an
+unstable bed) is a failed run, reported and not retried: it would fail the same way.
+
+**Resuming.** An attempt that ended with a checkpoint (``checkpoint.npz``: its soak
+was stopped, or it ran long enough to write a periodic one) stays in the staging
+folder.  The next attempt of the same run (Dask's rerun, or a later call) claims it
+with one ``rename`` and continues its soak from the checkpoint
+(``taichi-dem run --resume``; bit for bit the uninterrupted run), provided its process
+has ended and its resolved case is this run's; otherwise the run starts again from its
+beginning.  An attempt on this host whose process is still ending is waited for.
 """
 from __future__ import annotations
 
@@ -31,6 +40,7 @@ import argparse
 import json
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -44,6 +54,11 @@ from .runs import COMPLETE, OTHER_SETTINGS, folder_status, safe_name
 EVENT_TOPIC = "taichi-dem-run"
 LOAD_SAMPLE_S = 5.0
 STAGING_NAME = ".staging"
+CHECKPOINT_NAME = "checkpoint.npz"
+# How long a run's process may take to checkpoint and end after its worker is gone,
+# before the watchdog ends it, and how long a new attempt waits for it.
+STOP_GRACE_S = 120.0
+STOPPED_CODES = (128 + signal.SIGINT, 128 + signal.SIGTERM)  # the run command's exit after a stop
 
 
 class RunInterrupted(RuntimeError):
@@ -63,10 +78,13 @@ def _log_event(message: dict) -> str:
     return worker.address
 
 
-def child_command(request: dict, staged: Path) -> list[str]:
-    """``python -m taichi_dem.batch.task ...`` for ``request``, writing into ``staged``."""
+def child_command(request: dict, staged: Path, resume: bool = False) -> list[str]:
+    """``python -m taichi_dem.batch.task ...`` for ``request``, writing into ``staged``
+    (``resume``: continuing the soak of the checkpoint there)."""
     cmd = [sys.executable, "-m", "taichi_dem.batch.task", "--case", str(request["case_path"]),
            "--out", str(staged), "--parent-pid", str(os.getpid()), "--arch", request.get("arch", "cpu")]
+    if resume:
+        cmd.append("--resume")
     if request.get("threads"):
         cmd += ["--threads", str(request["threads"])]
     for o in request["overrides"]:
@@ -80,36 +98,133 @@ def _write_json(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
+def attempt_stem(key: str) -> str:
+    return safe_name(key.replace("/", "_"))
+
+
+def _process_ended(pid: int) -> bool:
+    """Whether process ``pid`` of this host has ended (a zombie has)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")
+    except FileNotFoundError:
+        return True
+    except OSError:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        except PermissionError:
+            return False
+        return False
+
+
+def _run_state(folder: Path) -> str:
+    try:
+        return json.loads((folder / "run.json").read_text()).get("status", "")
+    except (OSError, ValueError):
+        return ""
+
+
+def resumable_attempt(staging: Path, key: str, expected) -> Path | None:
+    """The attempt folder of run ``key`` in ``staging`` to continue: its process has
+    ended (on this host: waited for up to STOP_GRACE_S; elsewhere: its run.json says
+    "interrupted"), it holds a checkpoint, and its resolved case equals
+    ``expected()``; the one with the newest checkpoint, or None."""
+    import tomllib
+
+    from ..config import load_case
+
+    found = []
+    for attempt in Path(staging).glob(f"{attempt_stem(key)}.*"):
+        try:
+            info = json.loads((attempt / "attempt.json").read_text())
+        except (OSError, ValueError):
+            continue
+        run = attempt / "run"
+        pid = info.get("child_pid")
+        if info.get("ended"):  # a run folder the plan found interrupted and moved here
+            pass
+        elif info.get("host") == socket.gethostname() and pid:
+            deadline = time.monotonic() + STOP_GRACE_S
+            while not _process_ended(pid) and time.monotonic() < deadline:
+                time.sleep(0.2)
+            if not _process_ended(pid):
+                continue
+        elif _run_state(run) != "interrupted":
+            continue
+        checkpoint = run / CHECKPOINT_NAME
+        if not checkpoint.is_file():
+            continue
+        try:
+            written = load_case(tomllib.loads((run / "case.toml").read_text())).to_dict()
+        except Exception:  # noqa: BLE001 - an unreadable case is not this run's
+            continue
+        if written == expected():
+            found.append((checkpoint.stat().st_mtime, attempt))
+    return max(found)[1] if found else None
+
+
+def adopt_interrupted(folder: Path, staging: Path, key: str) -> Path:
+    """Move the interrupted run ``folder`` (its process ended, its checkpoint kept)
+    into ``staging`` as an ended attempt of run ``key``, for the task to continue."""
+    attempt = Path(staging) / f"{attempt_stem(key)}.{uuid.uuid4().hex[:10]}"
+    attempt.mkdir(parents=True)
+    os.rename(folder, attempt / "run")
+    _write_json(attempt / "attempt.json", {"key": key, "host": socket.gethostname(), "ended": True})
+    return attempt
+
+
+def has_checkpoint(attempt: Path) -> bool:
+    return (Path(attempt) / "run" / CHECKPOINT_NAME).is_file()
+
+
 def run_task(request: dict) -> dict:
     """Run one case into its run folder (see the module docstring).
 
     ``request``: ``key``, ``case_path``, ``overrides`` (list of ``KEY=VALUE``),
     ``folder`` (the run folder), ``staging`` (the staging root, on the same file system),
     ``log`` (the child's console output), ``threads`` (Taichi CPU threads), ``arch``.
-    Returns ``key``, ``state`` ("complete" or "failed"), ``message``, ``wall_s``,
-    ``host``, ``worker``, ``worker_pid``, ``child_pid``, ``returncode``,
-    ``load_average`` (1-minute load samples on the worker's host while the run went)
-    and ``code`` (a hash of the package sources the run started from).
+    Returns ``key``, ``state`` ("complete" or "failed"), ``message``, ``resumed``
+    (whether it continued an earlier attempt's checkpoint), ``wall_s``, ``host``,
+    ``worker``, ``worker_pid``, ``child_pid``, ``returncode``, ``load_average``
+    (1-minute load samples on the worker's host while the run went) and ``code`` (a
+    hash of the package sources the run started from).
     """
     from ..config import load_case
     from .timings import package_source_hash
 
+    def expected():
+        return load_case(request["case_path"], overrides=list(request["overrides"])).to_dict()
+
     folder = Path(request["folder"])
+    staging = Path(request["staging"])
+    staging.mkdir(parents=True, exist_ok=True)
     token = uuid.uuid4().hex[:10]
-    attempt_dir = Path(request["staging"]) / f"{safe_name(request['key'].replace('/', '_'))}.{token}"
-    attempt_dir.mkdir(parents=True)
+    attempt_dir = staging / f"{attempt_stem(request['key'])}.{token}"
+    earlier = resumable_attempt(staging, request["key"], expected)
+    resumed = False
+    if earlier is not None:
+        try:
+            os.rename(earlier, attempt_dir)  # claimed: no other attempt can take it now
+            resumed = True
+        except OSError:
+            pass
+    if not resumed:
+        attempt_dir.mkdir()
     staged = attempt_dir / "run"
     log_path = Path(request["log"])
     log_path.parent.mkdir(parents=True, exist_ok=True)
     info = {"key": request["key"], "host": socket.gethostname(), "worker_pid": os.getpid(), "token": token,
-            "code": package_source_hash()}
+            "code": package_source_hash(), "resumed": resumed}
     started = time.perf_counter()
     loads = []
-    with open(log_path, "w") as log:
-        proc = subprocess.Popen(child_command(request, staged), stdout=log, stderr=subprocess.STDOUT,
-                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    with open(log_path, "a" if resumed else "w") as log:
+        proc = subprocess.Popen(child_command(request, staged, resume=resumed), stdout=log,
+                                stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
         info["child_pid"] = proc.pid
-        info["worker"] = _log_event({"event": "started", "key": request["key"], "token": token})
+        info["worker"] = _log_event({"event": "started", "key": request["key"], "token": token,
+                                     "resumed": resumed})
         _write_json(attempt_dir / "attempt.json", info)
         while True:
             if hasattr(os, "getloadavg"):
@@ -120,16 +235,15 @@ def run_task(request: dict) -> dict:
             except subprocess.TimeoutExpired:
                 continue
     wall = time.perf_counter() - started
-    if rc < 0:
-        raise RunInterrupted(f"{request['key']}: its process {proc.pid} was killed by signal {-rc} "
-                             f"(log {log_path})")
+    if rc < 0 or rc in STOPPED_CODES or _run_state(staged) == "interrupted":
+        raise RunInterrupted(f"{request['key']}: its process {proc.pid} was "
+                             + (f"killed by signal {-rc}" if rc < 0 else f"stopped (exit status {rc})")
+                             + f"; log {log_path}")
     result = {**info, "state": "failed", "message": "", "wall_s": wall, "returncode": rc, "load_average": loads}
-
-    def expected():
-        return load_case(request["case_path"], overrides=list(request["overrides"])).to_dict()
-
     if rc == 0 and folder_status(staged, expected) == COMPLETE:
         result.update(_move_into_place(staged, folder, expected))
+        if resumed and not result.get("message"):
+            result["message"] = "resumed from an earlier attempt's checkpoint"
     else:
         result["message"] = f"exit status {rc}; see {log_path}"
         if staged.exists() and not folder.exists():  # keep the failed run's run.json and run.log to read
@@ -162,18 +276,24 @@ def _move_into_place(staged: Path, folder: Path, expected) -> dict:
 
 # ---------------------------------------------------------------- the child process
 def _die_with_parent(parent_pid: int) -> None:
-    """Exit when the process that started us ends: the kernel's parent-death signal on
-    Linux, and a watchdog thread everywhere (it also covers a parent gone before the
-    signal was armed)."""
+    """Stop when the process that started us ends: SIGTERM from the kernel's
+    parent-death signal on Linux, and a watchdog thread everywhere (it also covers a
+    parent gone before the signal was armed).  A soaking run checkpoints and ends on
+    SIGTERM; the watchdog ends the process STOP_GRACE_S later if it has not."""
     if sys.platform.startswith("linux"):
         try:
             import ctypes
-            import signal
 
             libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+            libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
         except (OSError, AttributeError):
             pass
+
+    def stop():
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(STOP_GRACE_S)
+        os._exit(3)
+
     if os.getppid() != parent_pid:
         os._exit(3)
 
@@ -181,33 +301,38 @@ def _die_with_parent(parent_pid: int) -> None:
         while True:
             time.sleep(1.0)
             if os.getppid() != parent_pid:
-                os._exit(3)
+                stop()
 
     threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m taichi_dem.batch.task",
-                                description="Run one case into a run folder, dying with the parent process "
+                                description="Run one case into a run folder, stopping with the parent process "
                                             "(started by a Dask task; see taichi_dem.batch.task).")
     p.add_argument("--case", required=True)
     p.add_argument("--out", required=True)
     p.add_argument("--set", dest="overrides", action="append", default=[])
     p.add_argument("--arch", default="cpu")
     p.add_argument("--threads", type=int)
+    p.add_argument("--resume", action="store_true", help="continue the soak from the folder's checkpoint")
     p.add_argument("--parent-pid", type=int, required=True)
     args = p.parse_args(argv)
     _die_with_parent(args.parent_pid)
-    from ..config import load_case
-    from ..errors import UserError
     from ..commands.run import run_case
+    from ..config import load_case
+    from ..errors import Interrupted, UserError
 
     try:
         case = load_case(args.case, overrides=args.overrides)
-        out = run_case(case, Path(args.out), arch=args.arch, threads=args.threads, progress=False)
+        out = run_case(case, Path(args.out), arch=args.arch, threads=args.threads, progress=False,
+                       resume=args.resume)
     except UserError as exc:
         print(f"taichi-dem: error: {exc}", file=sys.stderr)
         return 2
+    except Interrupted as exc:
+        print(f"taichi-dem: {exc}", file=sys.stderr)
+        return 128 + exc.signal_number
     print(f"run folder: {out}")
     return 0
 

@@ -1,11 +1,13 @@
 """The Dask executor on a tiny bed (36 spheres, 0.5 s of soaking): a run on the cluster
 is bit for bit the run made serially in this process; a worker killed by a signal
-mid-run has its run redone elsewhere with the same result; complete runs are skipped
-and never silently replaced."""
+mid-run has its run redone elsewhere with the same result; an attempt stopped mid-soak
+is continued from its checkpoint; complete runs are skipped and never silently
+replaced."""
 import json
 import os
 import signal
 import socket
+import subprocess
 import threading
 import time
 from pathlib import Path
@@ -15,7 +17,7 @@ import pytest
 import taichi_dem
 from taichi_dem.batch.executor import LOCK_NAME, ClusterOptions, execute, output_lock, plan
 from taichi_dem.batch.runs import COMPLETE, OTHER_SETTINGS, BatchRun
-from taichi_dem.batch.task import STAGING_NAME
+from taichi_dem.batch.task import STAGING_NAME, child_command, run_task
 from taichi_dem.errors import UserError
 
 CASE = Path(__file__).resolve().parents[2] / "cases" / "demo.toml"
@@ -29,9 +31,10 @@ def tiny_run(out: Path, key: str, extra=()) -> BatchRun:
 
 
 def compared_files(folder: Path) -> list[Path]:
-    """Everything a run writes except run.json (which holds its wall time) and run.log."""
+    """Everything a run writes except run.json (which holds its wall time), run.log and
+    a checkpoint (written when a run is stopped)."""
     return sorted(p.relative_to(folder) for p in folder.rglob("*")
-                  if p.is_file() and p.name not in ("run.json", "run.log"))
+                  if p.is_file() and p.name not in ("run.json", "run.log", "checkpoint.npz"))
 
 
 def assert_bitwise_equal(a: Path, b: Path) -> None:
@@ -43,6 +46,7 @@ def assert_bitwise_equal(a: Path, b: Path) -> None:
     meta_a, meta_b = (json.loads((x / "run.json").read_text()) for x in (a, b))
     for meta in (meta_a, meta_b):
         meta.pop("wall_time")
+        meta.pop("message", None)
     assert meta_a == meta_b and meta_a["status"] == "complete"
 
 
@@ -175,8 +179,8 @@ def test_killed_workers_and_killed_runs_are_redone(tmp_path, serial):
         victim = _wait_for(started_attempt, "a run to start writing")
         os.kill(victim["worker_pid"], signal.SIGKILL)
         _wait_for(lambda: _gone(victim["child_pid"]), "the killed worker's run process to end", 60.0)
-        # it died with its worker, mid-run, rather than finishing as an orphan
-        assert json.loads((victim["folder"] / "run.json").read_text())["status"] == "running"
+        # it stopped with its worker, mid-run, rather than finishing as an orphan
+        assert json.loads((victim["folder"] / "run.json").read_text())["status"] == "interrupted"
 
         other = _wait_for(lambda: started_attempt(skip=(victim["key"],)), "the other run to start writing")
         os.kill(other["child_pid"], signal.SIGKILL)
@@ -195,3 +199,37 @@ def test_killed_workers_and_killed_runs_are_redone(tmp_path, serial):
     timings = json.loads((out / "timings.json").read_text())
     assert timings["runs"][victim["key"]]["attempts"] == 2 and timings["invocations"][-1]["retried"] == 2
     assert timings["invocations"][-1]["scheduler"] == cluster.scheduler_address
+
+
+def test_an_interrupted_run_is_continued_from_its_checkpoint(tmp_path):
+    """A run stopped by SIGTERM mid-soak (as when its worker goes) keeps its checkpoint;
+    the plan adopts its folder and the next attempt continues it, bit for bit the
+    uninterrupted run."""
+    long = TINY + ("time.soak=40",)
+    reference = tmp_path / "reference"
+    taichi_dem.Simulation(taichi_dem.load_case(CASE, overrides=list(long))).run(reference, progress=False)
+    out = tmp_path / "out"
+    run = BatchRun("long", CASE, long, out / "long")
+    request = {"key": run.key, "case_path": str(CASE), "overrides": list(long), "folder": str(run.folder),
+               "staging": str(out / STAGING_NAME), "log": str(out / "logs" / "long.log"), "threads": None}
+    run.folder.parent.mkdir(parents=True)
+    proc = subprocess.Popen(child_command(request, run.folder), stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    try:
+        _wait_for(lambda: (run.folder / "indices.csv").is_file()
+                  and len((run.folder / "indices.csv").read_text().splitlines()) >= 4, "the soak to be under way")
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(GUARD_S) == 128 + signal.SIGTERM
+    finally:
+        proc.kill()
+    assert json.loads((run.folder / "run.json").read_text())["status"] == "interrupted"
+    assert (run.folder / "checkpoint.npz").is_file()
+
+    lines = []
+    skipped, todo = plan([run], echo=lines.append, staging=out / STAGING_NAME)
+    assert todo == [run] and lines == ["resume long from its checkpoint (status 'interrupted')"]
+    assert not run.folder.exists() and len(list((out / STAGING_NAME).glob("long.*/run/checkpoint.npz"))) == 1
+    result = run_task(request)
+    assert result["state"] == "complete" and result["resumed"], result
+    assert "resumed from the checkpoint" in (run.folder / "run.log").read_text()
+    assert_bitwise_equal(reference, run.folder)
+    assert not list((out / STAGING_NAME).iterdir())
