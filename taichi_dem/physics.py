@@ -15,10 +15,12 @@ WATER_DENSITY = 1000.0  # kg/m^3, for the water_uptake mass rule
 
 SWELLING_LAWS = ("exponential", "none")
 
-# Mass rules as m = m0 + (V/V0 - 1) (alpha m0 + beta r0^3):
+# Mass rules as m = alpha m0 V/V0 + (1 - alpha) m0 + beta r0^3 (V/V0 - 1):
 # - constant_density: m = m0 V/V0, as a LIGGGHTS radius update does (alpha 1, beta 0);
-# - constant_mass: m = m0;
+# - constant_mass: m = m0 (alpha 0, beta 0);
 # - water_uptake: m = m0 + rho_water (V - V0), the absorbed volume at water's density.
+# (Each rule's terms that vanish are exact zeros, so every rule rounds as its own
+# formula does.)
 MASS_RULE_COEFFICIENTS = {
     "constant_density": (1.0, 0.0),
     "constant_mass": (0.0, 0.0),
@@ -41,8 +43,9 @@ def radius_factor(t, rate, diameter_ratio):
 
 def grown_mass(dry_mass, dry_radius, growth, alpha, beta):
     """Mass (kg) at volume growth V/V0 under a mass rule's (alpha, beta)
-    (MASS_RULE_COEFFICIENTS): m0 + (V/V0 - 1)(alpha m0 + beta r0^3)."""
-    return dry_mass + (growth - 1.0) * (alpha * dry_mass + beta * dry_radius * dry_radius * dry_radius)
+    (MASS_RULE_COEFFICIENTS): alpha m0 V/V0 + (1 - alpha) m0 + beta r0^3 (V/V0 - 1)."""
+    return (alpha * dry_mass * growth + (1.0 - alpha) * dry_mass
+            + beta * dry_radius * dry_radius * dry_radius * (growth - 1.0))
 
 
 def mass_for(dry_mass, dry_radius, radius, rule: str):

@@ -4,7 +4,7 @@ by the species' mass rule.
 The formulas are physics.py's (one definition for host and device):
 r(t) = r0 (V/V0)^(1/3), V/V0 = 1 + (Dbar^3 - 1)(1 - exp(-k t)), evaluated from t (no
 drift), per species (its own k and Dbar; law "none" keeps r0); the mass rule's
-(alpha, beta) give m = m0 + (V/V0 - 1)(alpha m0 + beta r0^3).  The moment of inertia
+(alpha, beta) give m = alpha m0 V/V0 + (1 - alpha) m0 + beta r0^3 (V/V0 - 1).  The moment of inertia
 follows: I = 2/5 m r^2.
 """
 import taichi as ti
