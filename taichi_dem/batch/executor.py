@@ -5,8 +5,9 @@ output folder ``OUT`` and
 
 1. **plans**: a complete run is skipped; a complete run of another case (its folder
    holds a run whose resolved case differs) stops the call before anything runs,
-   unless ``overwrite``; any other folder is incomplete, deleted, and its run starts
-   again from the beginning;
+   unless ``overwrite``; an interrupted run that kept its checkpoint is moved into the
+   staging folder for its task to continue; any other folder is incomplete, deleted,
+   and its run starts again from the beginning;
 2. **submits** one task per remaining run (:func:`taichi_dem.batch.task.run_task`),
    longest first (Dask priority = estimated sphere-steps), to a ``LocalCluster`` of
    ``jobs`` single-threaded worker processes, or to a running scheduler

@@ -4,9 +4,9 @@ A run folder is **complete** when its ``run.json`` says ``"status": "complete"``
 has ``indices.csv``, and the resolved case it wrote (``case.toml``) equals the case
 that the file and overrides give now.  A complete folder whose case differs holds
 another run: it is never replaced without being asked (``--overwrite``).  Any other
-folder (missing, ``running`` after an interruption or a kill, ``failed``, damaged) is
-incomplete and its run starts again from the beginning: the engine keeps no
-checkpoints.
+folder (missing, ``running`` after a kill, ``interrupted``, ``failed``, damaged) is
+incomplete: its run starts again from the beginning, or continues from its checkpoint
+where an interrupted run kept one (:mod:`taichi_dem.batch.task`).
 """
 from __future__ import annotations
 

@@ -5,8 +5,8 @@ to ``OUT/logs/c_seedK.log``.  :func:`run_jobs` hands the runs to
 :func:`taichi_dem.batch.executor.execute`: a complete run (its ``run.json`` says
 ``"status": "complete"`` and its resolved ``case.toml`` equals the case this call would
 run: same case file, seed and ``--quick`` settings) is skipped; a complete run of other
-settings stops the call unless ``overwrite``; any other folder is deleted and its run
-restarts from the beginning (the engine keeps no checkpoints).  Runs start longest
+settings stops the call unless ``overwrite``; a run stopped mid-soak is continued from
+its checkpoint; any other folder is deleted and its run restarts from the beginning.  Runs start longest
 first (spheres x steps); each is a fresh process on one thread inside a Dask worker,
 and wall times go to ``OUT/timings.json`` (:mod:`taichi_dem.batch.timings`).
 """
