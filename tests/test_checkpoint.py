@@ -86,6 +86,10 @@ def test_a_stopped_run_resumes_to_the_uninterrupted_result_bit_for_bit(uninterru
     meta = json.loads((out / "run.json").read_text())
     if stop == "SIGKILL":
         assert code == -signal.SIGKILL and meta["status"] == "running"
+        from taichi_dem.io.run_folder import RunFolder
+
+        folder = RunFolder(out, warn=False)  # the killed process could not say so: its pid is gone
+        assert folder.status == "stale" and "--resume" in folder.status_note
     else:
         assert code == 128 + getattr(signal, stop), err
         assert meta["status"] == "interrupted" and meta["signal"] == stop, (meta, err)
@@ -127,3 +131,20 @@ def test_resume_and_overwrite_are_refused_where_they_do_not_apply(uninterrupted,
     assert main(["run", str(case), "--out", str(reference), "--resume"]) == 2  # complete: nothing to resume
     assert main(["run", str(case), "--out", str(tmp_path / "none"), "--resume"]) == 2  # no run there
     assert main(["run", str(case), "--out", str(reference), "--resume", "--overwrite"]) == 2
+
+
+def test_readers_warn_on_an_incomplete_run(uninterrupted, tmp_path, capsys):
+    from taichi_dem.io.run_folder import RunFolder
+
+    _, reference = uninterrupted
+    assert RunFolder(reference).status == "complete"
+    assert capsys.readouterr().err == ""
+    meta = json.loads((reference / "run.json").read_text())
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    (copy / "run.json").write_text(json.dumps({**meta, "status": "interrupted", "message": "stopped by SIGTERM"}))
+    assert RunFolder(copy).status == "interrupted"
+    assert "incomplete run (interrupted: stopped by SIGTERM)" in capsys.readouterr().err
+    live = {**meta, "status": "running", "writer": {**meta["writer"], "pid": os.getpid()}}
+    (copy / "run.json").write_text(json.dumps(live))
+    assert RunFolder(copy, warn=False).status == "running"  # this process is alive

@@ -15,6 +15,8 @@ from __future__ import annotations
 import csv
 import json
 import os
+import socket
+import sys
 from pathlib import Path
 
 from ..errors import UserError
@@ -120,10 +122,41 @@ def read_csv(path: str | Path) -> dict[str, list]:
     return out
 
 
-class RunFolder:
-    """Read access to a run folder.  Raises UserError when ``path`` is not one."""
+def run_status(meta: dict) -> tuple[str, str]:
+    """(status, what it means for a reader) of a run's run.json: "complete", "failed",
+    "interrupted", "running" (its process is alive, or on another host) or "stale"
+    (still "running", but the process that wrote it is gone from this host: killed by
+    SIGKILL, out of memory, or a power loss)."""
+    status = meta.get("status", "unknown")
+    message = meta.get("message", "")
+    writer = meta.get("writer") or {}
+    if status == "running" and writer.get("host") == socket.gethostname() and not _alive(writer.get("pid")):
+        return "stale", (f"its process (pid {writer.get('pid')}) is gone: it was killed before it could say so; "
+                         "continue it with taichi-dem run CASE --out FOLDER --resume")
+    if status == "running":
+        return status, "a process is still writing it"
+    if status == "interrupted":
+        return status, f"{message or 'stopped by a signal'}"
+    return status, message
 
-    def __init__(self, path: str | Path):
+
+def _alive(pid) -> bool:
+    if not isinstance(pid, int) or pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
+class RunFolder:
+    """Read access to a run folder.  Raises UserError when ``path`` is not one; warns
+    on stderr when the run is not complete (``warn``)."""
+
+    def __init__(self, path: str | Path, warn: bool = True):
         self.path = Path(path)
         meta = self.path / META_NAME
         if not self.path.is_dir():
@@ -136,8 +169,13 @@ class RunFolder:
             self.meta = json.loads(meta.read_text())
         except json.JSONDecodeError as exc:
             raise UserError(f"{meta} is not valid JSON ({exc}); the run folder is damaged") from None
-        if self.meta.get("format") != FORMAT_TAG:
+        if not isinstance(self.meta, dict) or self.meta.get("format") != FORMAT_TAG:
             raise UserError(f"{meta} is not a taichi_dem run description (format tag missing)")
+        self.status, self.status_note = run_status(self.meta)
+        if warn and self.status != "complete":
+            print(f"taichi-dem: warning: {self.path} is an incomplete run ({self.status}"
+                  f"{': ' + self.status_note if self.status_note else ''}); what it holds ends at its last frame",
+                  file=sys.stderr)
 
     @property
     def pvd(self) -> Path:

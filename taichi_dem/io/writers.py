@@ -6,6 +6,9 @@ written after the bookmark)."""
 from __future__ import annotations
 
 import logging
+import os
+import socket
+import time
 from pathlib import Path
 
 from .run_folder import META_NAME, CsvLog, write_json_atomic
@@ -92,28 +95,35 @@ def index_writer_or_none(trigger, path: Path, meta: dict):
 
 
 class RunStatusWriter:
-    """run.json: the run's metadata, its frame count after each output, its status."""
+    """run.json: the run's metadata, its frame count after each output, its status,
+    and who writes it (host, process id, the wall time of its last write: a reader
+    tells a live run from one whose process was killed, run_folder.run_status)."""
 
     def __init__(self, trigger, folder: Path, meta: dict):
         self.trigger = trigger
         self.path = Path(folder) / META_NAME
         self.meta = meta
-        write_json_atomic(self.path, meta)
+        self.meta["writer"] = {"host": socket.gethostname(), "pid": os.getpid()}
+        self._write()
+
+    def _write(self) -> None:
+        self.meta["writer"]["heartbeat"] = time.time()
+        write_json_atomic(self.path, self.meta)
 
     def write(self, sample):
         self.meta["frames"] = self.meta.get("frames", 0) + 1
-        write_json_atomic(self.path, self.meta)
+        self._write()
 
     def bookmark(self):
         return self.meta.get("frames", 0)
 
     def resume(self, bookmark):
         self.meta["frames"] = bookmark
-        write_json_atomic(self.path, self.meta)
+        self._write()
 
     def finish(self, status: str, **fields) -> None:
         self.meta.update(status=status, **fields)
-        write_json_atomic(self.path, self.meta)
+        self._write()
 
     def close(self):
         pass
