@@ -2,8 +2,8 @@
 the fused or the parallel launcher (step.py).
 
 The step, in order:
-    grow_species -> half_kick -> drift -> grow -> record_skin_use -> reset_loads ->
-    wall_forces -> rebuild_if_due -> pair_forces -> half_kick
+    grow_species -> half_kick -> drift -> grow -> record_skin_use -> check_runaway ->
+    reset_loads -> wall_forces -> rebuild_if_due -> pair_forces -> half_kick
 and the loads of a given state (``load_phases``): rebuild -> reset_loads ->
 wall_forces -> pair_forces, with dt = 0 (springs are not advanced).
 
@@ -25,6 +25,7 @@ from .contact import geometry, history
 from .contact.model import ContactModel
 from .fields import FieldAllocator
 from .grid import NeighbourGrid, estimate_capacity
+from .runaway import RunawayCheck
 from .runtime import cpu_threads
 from .state import ParticleState
 from .step import EACH, LOCAL, ONCE, Group, Launcher, Phase
@@ -84,15 +85,16 @@ class Engine:
                                   case.contact.grid, movers=(self.state, self.walls))
         self.grid_layout = self.grid.layout
         self.swelling = SwellingLaw(case, self.fields)
+        self.runaway = RunawayCheck(case.box, self.state, self.fields)
         self.gravity = ti.Vector(list(case.gravity))
         self.sorting = sorting_on(case, count) and not self.grid.renumbers  # dense grids sort at every build
         self.steps_since_sort = case.execution.sort_interval  # sort before the first step
         # What the pair loop reads once of sphere i for all its listed pairs.
         self.Sphere = ti.types.struct(x=ti.types.vector(3, float), radius=float, species=ti.i32)
-        self.stepper = Launcher(self.state, self.step_phases(), self.grid.overflowed, self.fields)
-        self.loader = Launcher(self.state, self.load_phases(), self.grid.overflowed, self.fields, counts_steps=False)
+        self.stepper = Launcher(self.state, self.step_phases(), self.halted, self.fields)
+        self.loader = Launcher(self.state, self.load_phases(), self.halted, self.fields, counts_steps=False)
         self.fields.finalize()
-        for part in (self.state, self.contact, self.walls, self.grid, self.swelling):
+        for part in (self.state, self.contact, self.walls, self.grid, self.swelling, self.runaway):
             part.initialise()
 
     def close(self) -> None:
@@ -112,6 +114,7 @@ class Engine:
                 Phase("drift", LOCAL, self.drift),
                 Phase("grow", LOCAL, self.grow),
                 Phase("record_skin_use", LOCAL, self.grid.record_skin_use),
+                Phase("check_runaway", LOCAL, self.runaway.check_sphere),
                 Phase("reset_loads", LOCAL, self.reset_loads),
                 Phase("wall_forces", LOCAL, self.wall_forces),
                 Group("rebuild_if_due", self.rebuild(), self.grid.rebuild_due),
@@ -127,6 +130,11 @@ class Engine:
                 Phase("pair_forces", EACH, self.pair_forces))
 
     # ------------------------------------------------------------ phases
+    @ti.func
+    def halted(self) -> ti.i32:
+        """A launch stops at once when a list overflowed or a sphere ran away."""
+        return self.grid.overflowed() or self.runaway.found()
+
     @ti.func
     def grow_species(self, clock):
         """Each species' growth at this step's soaking time."""
@@ -225,6 +233,10 @@ class Engine:
         else:
             launcher.parallel(steps, soak_start, dt, swelling_on)
         self.grid.raise_on_overflow()
+        if self.runaway.found_any():
+            t = soak_start + (int(launcher.steps_done[None]) + 1) * dt
+            when = f"soaking time {t:.6g} s" if swelling_on else "a settling step"
+            self.runaway.raise_if_found(self.case, when, dt, self.case.rayleigh_time(t if swelling_on else 0.0))
 
     # ------------------------------------------------------------ spatial sorting
     def _sort_if_due(self) -> None:

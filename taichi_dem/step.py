@@ -9,8 +9,9 @@ the device just before the phase runs):
                             reads or writes other slots: the pair loop, a renumbering)
   IN_ORDER  run(i, clock)   per active slot in ascending order, on one thread
 A ``Group`` is a list of phases that runs only where its guard holds when the group
-starts (the rebuild of the neighbour lists); a group may halt the launch (``halted``:
-a list overflowed), which skips the rest of the step and every later step.
+starts (the rebuild of the neighbour lists).  ``halted`` (a list overflowed, a sphere
+ran away) skips the rest of a launch: every later phase outside a group and every
+later step.
 ``clock`` is a ``Clock`` record: the step's soaking time t, the time step dt and
 whether swelling is on.  Step s of a launch (s = 1, 2, ...) runs at soaking time
 t = soak_start + (steps_done + s) dt, ``steps_done`` counted on the device.
@@ -212,26 +213,33 @@ class Launcher:
         """One run of phases: its ONCE phases, then its loop (parallel; on one thread in
         slot order for IN_ORDER); ``tick`` advances the step count after it."""
         run = ti.static(self.kernel_run(unit, part))
+        unit_guarded = ti.static(self.units[unit][0] == "run")  # a group's phases see its halt through
         if ti.static(len(run[0]) > 0):
             ti.loop_config(serialize=True)  # ONCE phases may hold loops of their own
             for _ in range(1):
-                for phase in ti.static(run[0]):
-                    if phase.when():
-                        phase.run(self.clock(soak_start, dt, swelling))
+                if not (unit_guarded and self.halted()):
+                    for phase in ti.static(run[0]):
+                        if phase.when():
+                            phase.run(self.clock(soak_start, dt, swelling))
         if ti.static(len(run[1]) > 0):
+            count = self.state.active[None]
+            if ti.static(unit_guarded):
+                if self.halted():
+                    count = 0
             if ti.static(run[1][0].kind == IN_ORDER):
                 ti.loop_config(serialize=True)
-            for i in range(self.state.active[None]):
+            for i in range(count):
                 clock = self.clock(soak_start, dt, swelling)
                 for phase in ti.static(run[1]):
                     if phase.when():
                         phase.run(i, clock)
         if ti.static(tick):
-            self.steps_done[None] += 1
+            if not self.halted():
+                self.steps_done[None] += 1
 
     @ti.kernel
     def group_due(self, unit: ti.template()) -> ti.i32:
-        return ti.static(self.units[unit][1]).when()
+        return ti.static(self.units[unit][1]).when() and not self.halted()
 
     @ti.kernel
     def is_halted(self) -> ti.i32:

@@ -5,7 +5,8 @@ import pytest
 
 import taichi_dem
 from builders import SAP, WALL, explicit_case, sphere
-from taichi_dem.config import rayleigh_time, Material
+from taichi_dem.config import Material
+from taichi_dem.physics import rayleigh_time
 
 
 def dropped_sphere(step=None, allow=False):
@@ -60,3 +61,17 @@ def test_the_advice_blames_a_step_beyond_the_measured_boundary_even_at_the_cases
         assert advice.startswith("likely cause: time step") == blames_step, (fraction, advice)
         if fraction > 0.4:  # the fix is not the setting the case already uses
             assert f"lower time.rayleigh_fraction from {fraction:g} to 0.4" in advice
+
+
+def test_a_sphere_through_a_wall_stops_the_launch_the_step_it_happens(mode):
+    """The device's runaway check (runaway.py): a sphere fired through the floor
+    halts a long launch at that step, on both paths, with the guard's message."""
+    r, speed, dt = 2e-3, 1000.0, 1e-5  # 10 mm per step: through the floor in the first step
+    case = explicit_case([sphere((0.0, 0.0, -0.1 + 2 * r), (0.0, 0.0, -speed))], material=SAP, wall_material=WALL,
+                         walls=["z-"], time={"step": dt, "allow_above_rayleigh": True},
+                         execution={"mode": mode, "steps_per_launch": 5000})
+    sim = taichi_dem.Simulation(taichi_dem.load_case(case))
+    with pytest.raises(taichi_dem.StabilityError, match=r"soaking time .* sphere id 1 left the box .* on the device"):
+        sim.step(5000)
+    assert sim.engine.stepper.steps_done[None] <= 2  # not the 5000 steps of the launch
+    sim.close()
