@@ -30,10 +30,42 @@ RANDOM_CLOSE_PACKING = 0.64
 # docs/stability.md, "Where f32 stops being accurate").  f32 is refused where the box's
 # farthest coordinate has an ulp above this fraction of the smallest radius.
 F32_RESOLUTION_LIMIT = 2.5e-4
+# Ranges of the physical keys: generous for any granular material, and narrow enough
+# that the contact laws, the Rayleigh time and the masses stay finite in f64 and f32
+# (1e308 overflows a stiffness, 1e-308 underflows a mass to 0).
+YOUNGS_MODULUS_RANGE = (1e-3, 1e13)      # Pa: a soft gel to diamond, and margins
+DENSITY_RANGE = (1e-3, 1e5)              # kg/m^3
+RESTITUTION_RANGE = (1e-4, 1.0)          # ln(e) must stay finite and the damping bounded
+FRICTION_RANGE = (0.0, 10.0)
+RADIUS_RANGE = (1e-7, 1e3)               # m
+DIAMETER_RATIO_RANGE = (0.1, 100.0)      # final / dry diameter
+SKIN_FRACTION_RANGE = (1e-3, 10.0)
+COORDINATE_LIMIT = 1e6                   # m, box corners
+GRAVITY_LIMIT = 1e4                      # m/s^2 per component
+SPEED_LIMIT = 1e4                        # m/s, explicit particles
+SPIN_LIMIT = 1e7                         # rad/s, explicit particles
+TIME_LIMIT = 1e9                         # s: soaking and settling durations
+INT32_MAX = 2 ** 31 - 1                  # Taichi indexes fields with int32
+# A run writes at most this many output times (frames and table rows): more is an
+# output_interval typed wrong, not a run anyone can open.
+MAX_OUTPUT_COUNT = 100_000
+# Past this many steps the f64 soaking clock no longer resolves a step to 0.1 %
+# (its ulp at the end, soak 2^-52, against dt): the step underflows the clock.
+MAX_STEPS = int(2 ** 52 * 1e-3)
 
 
 def _positive(v):
     return v > 0
+
+
+def _within(lower, upper):
+    """lower <= v <= upper."""
+    return lambda v: lower <= v <= upper
+
+
+def _all_within(bound):
+    """Every entry of a list within [-bound, bound]."""
+    return lambda values: all(-bound <= v <= bound for v in values)
 
 
 def _non_negative(v):
@@ -52,27 +84,28 @@ def _check(predicate, message):
 @dataclass(frozen=True)
 class Material:
     """Elastic and contact properties of one named material."""
-    youngs_modulus: float = field(metadata={"check": _check(_positive, "a Young's modulus > 0 in Pa")})
+    youngs_modulus: float = field(metadata={"check": _check(_within(*YOUNGS_MODULUS_RANGE), "a Young's modulus in [1e-3, 1e13] Pa")})
     poisson_ratio: float = field(metadata={"check": _check(lambda v: -1 < v <= 0.5, "a Poisson ratio in (-1, 0.5]")})
-    density: float = field(default=0.0, metadata={"check": _check(_non_negative, "a density >= 0 in kg/m^3 (> 0 for a sphere material)")})
-    friction: float = field(default=0.5, metadata={"check": _check(_non_negative, "a friction coefficient >= 0")})
-    restitution: float = field(default=0.5, metadata={"check": _check(lambda v: 0 < v <= 1, "a restitution coefficient in (0, 1]")})
+    density: float = field(default=0.0, metadata={"check": _check(lambda v: v == 0 or DENSITY_RANGE[0] <= v <= DENSITY_RANGE[1],
+                                                                  "a density in [1e-3, 1e5] kg/m^3 (0 for a wall-only material)")})
+    friction: float = field(default=0.5, metadata={"check": _check(_within(*FRICTION_RANGE), "a friction coefficient in [0, 10]")})
+    restitution: float = field(default=0.5, metadata={"check": _check(_within(*RESTITUTION_RANGE), "a restitution coefficient in [1e-4, 1]")})
 
 
 @dataclass(frozen=True)
 class Pair:
     """Restitution and friction for one pair of materials, overriding their own."""
     materials: tuple[str, str] = field(metadata={"len": 2})
-    restitution: float | None = field(default=None, metadata={"check": _check(lambda v: 0 < v <= 1, "a restitution coefficient in (0, 1]")})
-    friction: float | None = field(default=None, metadata={"check": _check(_non_negative, "a friction coefficient >= 0")})
+    restitution: float | None = field(default=None, metadata={"check": _check(_within(*RESTITUTION_RANGE), "a restitution coefficient in [1e-4, 1]")})
+    friction: float | None = field(default=None, metadata={"check": _check(_within(*FRICTION_RANGE), "a friction coefficient in [0, 10]")})
 
 
 @dataclass(frozen=True)
 class Swelling:
     """Radius from soaking time: r = r0 (1 + (Dbar^3 - 1)(1 - exp(-k t)))^(1/3)."""
     law: str = field(default="exponential", metadata={"choices": SWELLING_LAWS})
-    rate: float = field(default=0.003, metadata={"check": _check(_non_negative, "a rate k >= 0 in 1/s")})
-    diameter_ratio: float = field(default=6.18, metadata={"check": _check(_positive, "a final/initial diameter ratio > 0")})
+    rate: float = field(default=0.003, metadata={"check": _check(_within(0.0, 1e6), "a rate k in [0, 1e6] 1/s")})
+    diameter_ratio: float = field(default=6.18, metadata={"check": _check(_within(*DIAMETER_RATIO_RANGE), "a final/initial diameter ratio in [0.1, 100]")})
     mass_rule: str = field(default="constant_density", metadata={"choices": MASS_RULES})
 
 
@@ -80,8 +113,8 @@ class Swelling:
 class Species:
     name: str
     material: str
-    radius: float = field(metadata={"check": _check(_positive, "a radius > 0 in m")})
-    count: int = field(default=0, metadata={"check": _check(_non_negative, "a count >= 0")})
+    radius: float = field(metadata={"check": _check(_within(*RADIUS_RANGE), "a radius in [1e-7, 1e3] m")})
+    count: int = field(default=0, metadata={"check": _check(_within(0, INT32_MAX), "a count in [0, 2^31 - 1]")})
     swelling: Swelling = field(default_factory=lambda: Swelling(law="none"))
 
     def radius_at(self, t: float) -> float:
@@ -94,8 +127,8 @@ class Species:
 
 @dataclass(frozen=True)
 class Box:
-    lower: tuple[float, float, float] = field(metadata={"len": 3})
-    upper: tuple[float, float, float] = field(metadata={"len": 3})
+    lower: tuple[float, float, float] = field(metadata={"len": 3, "check": _check(_all_within(COORDINATE_LIMIT), "coordinates within +-1e6 m")})
+    upper: tuple[float, float, float] = field(metadata={"len": 3, "check": _check(_all_within(COORDINATE_LIMIT), "coordinates within +-1e6 m")})
     walls: tuple[str, ...] = field(default=WALL_NAMES, metadata={"choices_each": WALL_NAMES})
     wall_material: str = "wall"
 
@@ -108,8 +141,8 @@ class Box:
 class ExplicitParticle:
     species: str
     x: tuple[float, float, float] = field(metadata={"len": 3})
-    v: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), metadata={"len": 3})
-    omega: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), metadata={"len": 3})
+    v: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), metadata={"len": 3, "check": _check(_all_within(SPEED_LIMIT), "velocity components within +-1e4 m/s")})
+    omega: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), metadata={"len": 3, "check": _check(_all_within(SPIN_LIMIT), "angular velocity components within +-1e7 rad/s")})
 
 
 @dataclass(frozen=True)
@@ -126,15 +159,15 @@ class Preparation:
     # of the bed's energy scale  M |g| d_mean  (checked every check_interval).
     rest_kinetic_energy_ratio: float = field(default=1e-5, metadata={"check": _check(_positive, "a ratio > 0")})
     check_interval: float = field(default=0.05, metadata={"check": _check(_positive, "a time > 0 in s")})
-    max_time: float = field(default=10.0, metadata={"check": _check(_positive, "a time > 0 in s")})
-    min_time: float = field(default=0.2, metadata={"check": _check(_non_negative, "a time >= 0 in s")})
+    max_time: float = field(default=10.0, metadata={"check": _check(_within(1e-300, TIME_LIMIT), "a time in (0, 1e9] s")})
+    min_time: float = field(default=0.2, metadata={"check": _check(_within(0.0, TIME_LIMIT), "a time in [0, 1e9] s")})
 
 
 @dataclass(frozen=True)
 class TimeSettings:
     step: float | str = "auto"
     rayleigh_fraction: float = field(default=0.2, metadata={"check": _check(_fraction_open, "a fraction in (0, 1]")})
-    soak: float = field(default=20.0, metadata={"check": _check(_non_negative, "a soaking duration >= 0 in s")})
+    soak: float = field(default=20.0, metadata={"check": _check(_within(0.0, TIME_LIMIT), "a soaking duration in [0, 1e9] s")})
     output_interval: float = field(default=0.5, metadata={"check": _check(_positive, "an interval > 0 in s")})
     # Follow the growing Rayleigh time of the smallest sphere as the bed swells.
     follow_rayleigh: bool = False
@@ -147,12 +180,12 @@ class ContactSettings:
     tangential: str = field(default="history", metadata={"choices": TANGENTIAL_MODELS})
     clip_normal_force: bool = False
     # Neighbour-list skin as a fraction of the current smallest radius.
-    skin_fraction: float = field(default=0.4, metadata={"check": _check(_positive, "a fraction > 0")})
+    skin_fraction: float = field(default=0.4, metadata={"check": _check(_within(*SKIN_FRACTION_RANGE), "a fraction in [1e-3, 10]")})
     # Cell grid layout: dense over the box, hashed over occupied cells, or auto (dense
     # when the box holds at most 16 cells per sphere).
     grid: str = field(default="auto", metadata={"choices": ("auto", "dense", "hashed")})
     # Neighbours stored per sphere (half list); 0 = sized from the final size ratio.
-    neighbour_capacity: int = field(default=0, metadata={"check": _check(_non_negative, "a count >= 0 (0 = automatic)")})
+    neighbour_capacity: int = field(default=0, metadata={"check": _check(_within(0, INT32_MAX), "a count in [0, 2^31 - 1] (0 = automatic)")})
     # Check only the walls a sphere was near (within r + 2 skin) at the last list build;
     # exact (a skipped wall cannot be touched before the next build), false checks every
     # wall every step.
@@ -165,14 +198,14 @@ class ExecutionSettings:
     # parallel kernel per phase per step (large beds, many threads); auto: fused on up
     # to two CPU threads, else parallel above parallel_above spheres (GPU: parallel).
     mode: str = field(default="auto", metadata={"choices": EXECUTIONS})
-    parallel_above: int = field(default=20000, metadata={"check": _check(_positive, "a sphere count > 0")})
+    parallel_above: int = field(default=20000, metadata={"check": _check(_within(1, INT32_MAX), "a sphere count in [1, 2^31 - 1]")})
     # Longest stretch of steps run by one launch in fused mode.
-    steps_per_launch: int = field(default=500, metadata={"check": _check(_positive, "a step count > 0")})
+    steps_per_launch: int = field(default=500, metadata={"check": _check(_within(1, INT32_MAX), "a step count in [1, 2^31 - 1]")})
     # Renumber the spheres in cell order every sort_interval steps, so that neighbours
     # sit near each other in memory: on, off, or auto (on from sort_above spheres).
     spatial_sort: str = field(default="auto", metadata={"choices": ("auto", "on", "off")})
-    sort_above: int = field(default=10000, metadata={"check": _check(_positive, "a sphere count > 0")})
-    sort_interval: int = field(default=1000, metadata={"check": _check(_positive, "a step count > 0")})
+    sort_above: int = field(default=10000, metadata={"check": _check(_within(1, INT32_MAX), "a sphere count in [1, 2^31 - 1]")})
+    sort_interval: int = field(default=1000, metadata={"check": _check(_within(1, INT32_MAX), "a step count in [1, 2^31 - 1]")})
     # Floating-point precision of the fields and kernels: f64, or f32 (half the memory;
     # a process runs one precision, so a case with f32 needs its own process).
     precision: str = field(default="f64", metadata={"choices": ("f64", "f32")})
@@ -197,8 +230,9 @@ class Case:
     species: tuple[Species, ...]
     name: str = "case"
     description: str = ""
-    seed: int = 0
-    gravity: tuple[float, float, float] = field(default=(0.0, 0.0, -9.81), metadata={"len": 3})
+    seed: int = field(default=0, metadata={"check": _check(_within(0, 2 ** 63 - 1), "an integer in [0, 2^63 - 1]")})
+    gravity: tuple[float, float, float] = field(default=(0.0, 0.0, -9.81), metadata={"len": 3, "check": _check(
+        _all_within(GRAVITY_LIMIT), "components within +-1e4 m/s^2")})
     pairs: tuple[Pair, ...] = ()
     preparation: Preparation = field(default_factory=Preparation)
     time: TimeSettings = field(default_factory=TimeSettings)
@@ -413,10 +447,7 @@ def load_case(source, overrides: list[str] | dict | None = None) -> Case:
         path = Path(source)
         if not path.is_file():
             raise CaseError(f"case file {path} does not exist")
-        try:
-            data = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise CaseError(f"{path} is not valid TOML: {exc}") from None
+        data = tomllib_loads_file(path)
         data.setdefault("name", path.stem)
         base_dir = path.parent
     if overrides:
@@ -433,6 +464,8 @@ def load_case(source, overrides: list[str] | dict | None = None) -> Case:
             apply_override(data, key, val)
     prep = data.get("preparation")
     if isinstance(prep, dict) and prep.get("file"):
+        if not isinstance(prep["file"], str):
+            raise CaseError(f"preparation.file: expected a string (a CSV path), got {prep['file']!r}")
         prep["particles"] = read_particle_csv(base_dir / prep["file"])
     case = _build(Case, data, "")
     case = dataclasses.replace(case, source=str(source) if not isinstance(source, dict) else "")
@@ -440,8 +473,27 @@ def load_case(source, overrides: list[str] | dict | None = None) -> Case:
     return case
 
 
+def tomllib_loads_file(path: Path) -> dict:
+    """The TOML of a case file; unreadable, non-UTF-8 or malformed text is a CaseError."""
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise CaseError(f"cannot read the case file {path}: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise CaseError(f"{path} is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+                        "save the case file as UTF-8") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"{path} is not valid TOML: {exc}") from None
+
+
 def validate(case: Case) -> None:
-    """Cross-field checks: names resolve, sizes are possible, the time step is stable."""
+    """Cross-field checks: names resolve, sizes are possible, the time step is stable,
+    the work is within what the machine and the engine's int32 indices can hold."""
+    _check_name(case.name)
     if not case.species:
         raise CaseError("species: a case needs at least one [[species]] entry")
     names = [s.name for s in case.species]
@@ -474,7 +526,13 @@ def validate(case: Case) -> None:
         for k, p in enumerate(prep.particles):
             if p.species not in names:
                 raise CaseError(f"preparation.particles[{k}].species: '{p.species}' is not a species; defined: {', '.join(names)}")
+        _check_particles_inside(case)
     else:
+        if prep.particles or prep.file:
+            key = "preparation.file" if prep.file else "preparation.particles"
+            raise CaseError(f"{key} is given but preparation.method = \"{prep.method}\" generates the bed and would "
+                            "ignore it; set preparation.method = \"explicit\" to use these particles, or remove "
+                            f"{key}")
         if case.particle_count() == 0:
             raise CaseError("species: every count is 0; give at least one sphere (species[i].count)")
         solid = sum(s.count * 4 / 3 * math.pi * s.radius ** 3 for s in case.species)
@@ -494,8 +552,183 @@ def validate(case: Case) -> None:
             raise CaseError(f"time.step = {case.time.step:.3g} s is {case.time.step / tr:.2f}x the Rayleigh time "
                             f"{tr:.3g} s of the smallest sphere, above the stability bound; use time.step = \"auto\" "
                             f"(= {case.time.rayleigh_fraction:g} x Rayleigh time) or a step <= {tr:.3g} s")
+    if prep.min_time > prep.max_time:
+        raise CaseError(f"preparation.min_time = {prep.min_time:g} s exceeds preparation.max_time = {prep.max_time:g} s, "
+                        "so settling could never finish; lower min_time or raise max_time")
+    _check_time_and_work(case)
     if case.execution.precision == "f32":
         _check_f32_resolution(case)
+
+
+def _check_name(name: str) -> None:
+    """The name is a folder under the output folder (runs/<name>/): one plain component."""
+    bad = [c for c in ("/", "\\", "\0") if c in name]
+    if not name.strip() or bad or name in (".", ".."):
+        raise CaseError(f"name = {name!r} is not valid: the name is the run folder's name (runs/<name>/), so it "
+                        "must be one non-empty path component without '/', '\\' or NUL and not '.' or '..'; "
+                        "e.g. name = \"mixed_sr2\"")
+
+
+def _check_particles_inside(case: Case) -> None:
+    """Explicit spheres lie inside the box: their centres in it, and clear of every
+    wall the box has by their radius (a sphere through a wall would be shot out)."""
+    radius = {s.name: s.radius for s in case.species}
+    lower, upper = case.box.lower, case.box.upper
+    source = case.preparation.file
+    for k, p in enumerate(case.preparation.particles):
+        r = radius[p.species]
+        for axis, name in enumerate("xyz"):
+            c = p.x[axis]
+            lo = lower[axis] + (r if f"{name}-" in case.box.walls else 0.0)
+            hi = upper[axis] - (r if f"{name}+" in case.box.walls else 0.0)
+            if not lo <= c <= hi:
+                through = (f"{name}-" in case.box.walls and c < lo) or (f"{name}+" in case.box.walls and c > hi)
+                what = (f"crosses the {name}{'-' if c < lo else '+'} wall (its radius is {r:g} m)" if through
+                        else "lies outside the box")
+                where = f" (row {k + 1} of {source}, after the header)" if source else ""
+                raise CaseError(f"preparation.particles[{k}]{where}: the sphere at "
+                                f"{name} = {c:g} m {what}; its centre must lie in [{lo:g}, {hi:g}] m along {name}, "
+                                "inside the box by its radius at each wall: move it or enlarge the box")
+
+
+def _check_time_and_work(case: Case) -> None:
+    """The time step is a finite positive number, outputs are at least one step apart
+    and at most MAX_OUTPUT_COUNT, the step count does not underflow the clock, and the
+    fields fit the machine's memory and int32 indices (estimate_work)."""
+    dt = case.time_step()
+    if not (math.isfinite(dt) and dt > 0):
+        raise CaseError(f"the time step is {dt!r} s, not a finite positive time: the materials' moduli and "
+                        "densities give a Rayleigh time the step cannot follow; check the materials")
+    where = "time.step" if case.time.step != "auto" else f"time.step = \"auto\" ({case.time.rayleigh_fraction:g} x Rayleigh time)"
+    interval = case.time.output_interval
+    if interval < dt * (1 - 1e-9):
+        raise CaseError(f"time.output_interval = {interval:g} s is shorter than the time step dt = {dt:.4g} s "
+                        f"({where}): each output would still advance a whole step, so the run would simulate "
+                        f"more time than time.soak asks; use time.output_interval >= {dt:.4g} s")
+    work = estimate_work(case)
+    if work.output_count > MAX_OUTPUT_COUNT:
+        raise CaseError(f"time.output_interval = {interval:g} s over time.soak = {case.time.soak:g} s writes "
+                        f"{work.output_count:.3g} frames and table rows, more than {MAX_OUTPUT_COUNT:,}; use "
+                        f"time.output_interval >= {case.time.soak / MAX_OUTPUT_COUNT:.3g} s")
+    for key, steps, duration in (("time.soak", work.soak_steps, case.time.soak),
+                                 ("preparation.max_time", work.settling_steps, case.preparation.max_time)):
+        if steps > MAX_STEPS:
+            raise CaseError(f"{key} = {duration:g} s takes {steps:.3g} steps of dt = {dt:.3g} s ({where}), more than "
+                            f"{MAX_STEPS:.2g}: the f64 clock can no longer resolve one step; shorten {key} or "
+                            "raise the time step (time.rayleigh_fraction, time.step, or stiffer/larger spheres)")
+    too_big = work.int32_overflow()
+    if too_big:
+        raise CaseError(f"the case needs {too_big}, beyond the 2^31 - 1 entries a field can index ({work.describe()}); "
+                        "reduce species counts, contact.neighbour_capacity or contact.skin_fraction, or use "
+                        "contact.grid = \"hashed\"")
+    available = machine_memory()
+    if available and work.memory_bytes > available:
+        raise CaseError(f"the case needs an estimated {work.memory_bytes / 2 ** 30:.3g} GiB ({work.describe()}), more "
+                        f"than this machine's {available / 2 ** 30:.3g} GiB of memory; reduce species counts, "
+                        "contact.neighbour_capacity or contact.skin_fraction, use execution.precision = \"f32\", "
+                        "or run on a machine with more memory")
+
+
+def machine_memory() -> int | None:
+    """Physical memory of this machine in bytes (os.sysconf), None where unknown."""
+    import os
+
+    try:
+        pages, page_size = os.sysconf("SC_PHYS_PAGES"), os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None
+    return pages * page_size if pages > 0 and page_size > 0 else None
+
+
+# ---------------------------------------------------------------- the work of a run
+@dataclass(frozen=True)
+class Work:
+    """What a run of a case costs before it starts (estimate_work): its spheres, its
+    steps (settling at most, soaking at the dry time step: follow_rayleigh can only
+    shorten it), its output times, and the memory of its fields."""
+    spheres: int
+    time_step: float
+    settling_steps: int      # at most: preparation.max_time / dt (0 for explicit beds)
+    soak_steps: int          # time.soak / dt at the dry time step
+    output_count: int        # frames and table rows of the soak
+    neighbour_capacity: int
+    grid_layout: str         # "dense" or "hashed"
+    grid_cells: int          # buckets of the neighbour grid
+    memory_bytes: int        # device fields and the host's snapshots
+
+    @property
+    def steps(self) -> int:
+        return self.settling_steps + self.soak_steps
+
+    def int32_overflow(self) -> str:
+        """The first field too large for int32 indices, described, or ''."""
+        for what, entries in (("spheres", self.spheres),
+                              ("neighbour-list entries (spheres x neighbour capacity)", self.spheres * self.neighbour_capacity),
+                              ("wall-spring entries (spheres x 6)", self.spheres * 6),
+                              (f"{self.grid_layout} grid cells", self.grid_cells)):
+            if entries > INT32_MAX:
+                return f"{entries:.3g} {what}"
+        return ""
+
+    def describe(self) -> str:
+        """One line: spheres, steps, outputs, memory."""
+        settling = f"up to {self.settling_steps:,} settling steps + " if self.settling_steps else ""
+        return (f"{self.spheres:,} spheres, {settling}{self.soak_steps:,} soaking steps of {self.time_step:.3g} s, "
+                f"{self.output_count:,} outputs, neighbour capacity {self.neighbour_capacity}, "
+                f"{self.grid_layout} grid of {self.grid_cells:,} cells, about {self.memory_bytes / 2 ** 20:,.1f} MiB")
+
+
+def _steps(duration: float, dt: float) -> int:
+    steps = duration / dt
+    return int(steps) if steps < 2 ** 62 else 2 ** 62
+
+
+def estimate_work(case: Case) -> Work:
+    """Spheres, steps, outputs and memory of a run of ``case``, without Taichi.
+
+    The memory counts the engine's per-sphere fields (state, wall springs, swelling,
+    neighbour lists and their rebuild copies, the dense grid's renumbering twins), the
+    grid's cells and two host snapshots; the neighbour capacity and the grid layout
+    follow grid.estimate_capacity and grid.choose_layout."""
+    n = case.particle_count()
+    dt = case.time_step()
+    real = 4 if case.execution.precision == "f32" else 8
+    index = 4
+    capacity = case.contact.neighbour_capacity or neighbour_capacity(case)
+    radii = [s.radius for s in case.species]
+    cell = 2.0 * max(radii) + case.contact.skin_fraction * min(radii)
+    limits = [max(1, int(math.floor((u - l) / cell))) for l, u in zip(case.box.lower, case.box.upper)]
+    layout = case.contact.grid
+    if layout == "auto":
+        layout = "dense" if math.prod(limits) <= 16 * max(n, 128) else "hashed"
+    cells = math.prod(limits) if layout == "dense" else max(1024, 1 << math.ceil(math.log2(2 * max(n, 1))))
+    state = 20 * real + 2 * index
+    walls = 18 * real + index
+    swelling = 6 * real + index
+    grid = 4 * index + 4 * real + 2 * capacity * (index + 3 * real)
+    twins = state + walls + index if layout == "dense" else 0
+    host = 2 * (11 * 8 + 2 * 8)
+    memory = n * (state + walls + swelling + grid + twins + host) + 3 * index * cells
+    soak = case.time.soak
+    outputs = int(math.floor(soak / case.time.output_interval + 1e-9)) + 1 if soak > 0 else 1
+    settling = _steps(case.preparation.max_time, dt) if case.preparation.method != "explicit" else 0
+    return Work(spheres=n, time_step=dt, settling_steps=settling, soak_steps=_steps(soak, dt),
+                output_count=outputs, neighbour_capacity=capacity, grid_layout=layout, grid_cells=cells,
+                memory_bytes=int(memory))
+
+
+def neighbour_capacity(case: Case) -> int:
+    """The automatic neighbour capacity (contact.neighbour_capacity = 0): the formula of
+    grid.estimate_capacity on the radii at the start and the end of soaking."""
+    worst = 1
+    for t in (0.0, case.time.soak):
+        radii = [s.radius_at(t) for s in case.species]
+        skin = case.contact.skin_fraction * min(radii)
+        for ra in radii:
+            for rb in radii:
+                shell = (ra + rb + skin) ** 3 - ra ** 3
+                worst = max(worst, math.ceil(shell / rb ** 3))
+    return 2 * worst + 8
 
 
 def _check_f32_resolution(case: Case) -> None:

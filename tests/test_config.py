@@ -69,7 +69,7 @@ BAD = [
     ("negative count", lambda d: d["species"][1].update(count=-3), "species[1].count = -3"),
     ("zero modulus", lambda d: d["materials"]["sap"].update(youngs_modulus=0), "materials.sap.youngs_modulus"),
     ("poisson", lambda d: d["materials"]["sap"].update(poisson_ratio=0.7), "Poisson ratio in (-1, 0.5]"),
-    ("restitution", lambda d: d["materials"]["sap"].update(restitution=0.0), "restitution coefficient in (0, 1]"),
+    ("restitution", lambda d: d["materials"]["sap"].update(restitution=0.0), "restitution coefficient in [1e-4, 1]"),
     ("missing material", lambda d: d["species"][0].update(material="steel"), "'steel' is not a material"),
     ("inverted box", lambda d: d["box"].update(upper=[0.03, -0.03, 0.2]), "upper.y must exceed lower.y"),
     ("box list length", lambda d: d["box"].update(upper=[0.03, 0.03]), "box.upper: expected a list of 3 values"),

@@ -27,7 +27,11 @@ class Box:
 
     @classmethod
     def from_meta(cls, box: dict) -> "Box":
-        """From run.json's ``{"lower": [...], "upper": [...]}``."""
+        """From run.json's ``{"lower": [...], "upper": [...]}``; anything but three finite
+        numbers per corner, each lower below its upper, is a UserError."""
+        from ..io.run_folder import check_meta
+
+        check_meta({"species": [{"name": "-"}], "box": box}, "run.json")
         return cls(tuple(float(v) for v in box["lower"]), tuple(float(v) for v in box["upper"]))
 
     @classmethod

@@ -221,6 +221,10 @@ def table_from_liggghts(patterns, species_map: dict[int, str], dt: float, t0_ste
     if not kept:
         raise UserError(f"no dump snapshot at or after --t0-step {t0_step} (the last is timestep "
                         f"{snapshots[-1].timestep} in {snapshots[-1].path})")
+    empty = next((s for s in kept if s.count == 0), None)
+    if empty is not None:
+        raise UserError(f"{empty.path}, timestep {empty.timestep}: the snapshot holds no atom, so it has no "
+                        "indices; start after it (--t0-step) or leave its file out of the pattern")
     options = {k: v for k, v in options.items() if v is not None}
     cell_size = options.pop("cell_size", None) or float(kept[-1].radius.max())
     if box is None:

@@ -24,6 +24,7 @@ line and the fix.
 from __future__ import annotations
 
 import glob
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -86,12 +87,71 @@ def _missing_columns(names: list[str]) -> list[str]:
     return missing
 
 
+# How far a position may lie outside its box before the dump is called damaged: wrapped
+# (x y z) and scaled coordinates stray a little past a periodic bound between
+# re-neighbourings, unwrapped ones (xu yu zu) by whole box lengths.
+WRAPPED_MARGIN = 1.0      # box extents
+UNWRAPPED_MARGIN = 1e6    # box extents
+
+
+def _check_atoms(table: np.ndarray, names: list[str], lower, upper, where: str, first_line: int) -> None:
+    """Atom values a real dump holds: finite, integral positive ids and types with no
+    id twice, positive radii (and masses), positions within reach of the box."""
+    def fail(row: int, message: str):
+        raise UserError(f"{where}, line {first_line + row + 1}: {message}; the dump is damaged")
+
+    extent = np.asarray(upper) - np.asarray(lower)
+    bad = ~np.isfinite(table)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        fail(row, f"{names[col]} is {table[row, col]!r}, not a finite number")
+    for name in ("id", "type"):
+        values = table[:, names.index(name)]
+        wrong = (values != np.round(values)) | (values < 1) | (values > 2 ** 53)
+        if wrong.any():
+            row = int(np.argmax(wrong))
+            fail(row, f"{name} {values[row]!r} is not a positive integer")
+    ids = table[:, names.index("id")]
+    unique, first, counts = np.unique(ids, return_index=True, return_counts=True)
+    if (counts > 1).any():
+        twice = unique[counts > 1][0]
+        rows = np.flatnonzero(ids == twice)
+        fail(int(rows[1]), f"atom id {int(twice)} appears twice in one snapshot (also line {first_line + rows[0] + 1})")
+    for name in ("radius", "diameter", "mass"):
+        if name in names:
+            values = table[:, names.index(name)]
+            if (values <= 0).any():
+                row = int(np.argmax(values <= 0))
+                fail(row, f"{name} {values[row]!r} is not positive")
+            if name != "mass":
+                radius = values / 2 if name == "diameter" else values
+                if (radius > extent.max()).any():
+                    row = int(np.argmax(radius > extent.max()))
+                    fail(row, f"{name} {values[row]!r} is larger than the box (largest side {extent.max():g})")
+    for group in POSITION_COLUMNS:
+        if not all(n in names for n in group):
+            continue
+        x = table[:, [names.index(n) for n in group]]
+        if group[0].startswith("xs"):
+            x = np.asarray(lower) + x * extent
+        margin = (UNWRAPPED_MARGIN if group[0].endswith("u") else WRAPPED_MARGIN) * extent
+        outside = ((x < np.asarray(lower) - margin) | (x > np.asarray(upper) + margin)).any(axis=1)
+        if outside.any():
+            row = int(np.argmax(outside))
+            fail(row, f"position {' '.join(group)} = {x[row].tolist()} lies far outside the box "
+                      f"{list(lower)} to {list(upper)}")
+        break
+
+
 def read_dump(path: str | Path) -> list[DumpSnapshot]:
     """Every snapshot of one dump file, in file order."""
     path = Path(path)
     if not path.is_file():
         raise UserError(f"{path} does not exist or is not a file; give LIGGGHTS dump files")
-    text = path.read_text(errors="replace")
+    try:
+        text = path.read_text(errors="replace")
+    except OSError as exc:
+        raise UserError(f"cannot read {path}: {exc.strerror}") from None
     lines = text.splitlines()
     if not any(line.strip() for line in lines):
         raise UserError(f"{path} is empty: no snapshot to read; check that LIGGGHTS finished "
@@ -100,6 +160,14 @@ def read_dump(path: str | Path) -> list[DumpSnapshot]:
     k = 0
     timestep = count = None
     lower = upper = None
+
+    def number_line(what: str, convert):
+        """The one number on the line after an ITEM line (TIMESTEP, NUMBER OF ATOMS)."""
+        fields = need(1, f"ITEM: {what}")[0].split()
+        if not fields:
+            raise UserError(f"{path}, line {k + 1}: the line after ITEM: {what} is blank; it must hold "
+                            "a number: the dump is damaged")
+        return convert(fields[0])
 
     def need(n: int, what: str) -> list[str]:
         if k + n > len(lines):
@@ -118,22 +186,38 @@ def read_dump(path: str | Path) -> list[DumpSnapshot]:
         item = line[5:].strip()
         try:
             if item == "TIMESTEP":
-                timestep = int(need(1, "ITEM: TIMESTEP")[0].split()[0])
+                timestep = number_line("TIMESTEP", int)
+                if timestep < 0:
+                    raise UserError(f"{path}, line {k + 1}: TIMESTEP {timestep} is negative; the dump is damaged")
                 k += 1
                 count = lower = upper = None
             elif item == "NUMBER OF ATOMS":
-                count = int(need(1, "ITEM: NUMBER OF ATOMS")[0].split()[0])
+                count = number_line("NUMBER OF ATOMS", int)
+                if count < 0:
+                    raise UserError(f"{path}, line {k + 1}: NUMBER OF ATOMS is {count}, below 0; the dump is damaged")
                 k += 1
             elif item.startswith("BOX BOUNDS"):
                 rows = [r.split() for r in need(3, "ITEM: BOX BOUNDS")]
-                k += 3
+                for j, r in enumerate(rows):
+                    if len(r) < 2:
+                        raise UserError(f"{path}, line {k + j + 1}: a BOX BOUNDS line needs a low and a high "
+                                        f"bound, found {len(r)} value(s); the dump is damaged")
                 lower = tuple(float(r[0]) for r in rows)
                 upper = tuple(float(r[1]) for r in rows)
+                for j, (lo, hi) in enumerate(zip(lower, upper)):
+                    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                        raise UserError(f"{path}, line {k + j + 1}: BOX BOUNDS {'xyz'[j]} runs from {lo!r} to {hi!r}; "
+                                        "the low bound must be a finite number below the high one: the dump is damaged")
+                k += 3
             elif item.startswith("ATOMS"):
                 names = item.split()[1:]
                 if timestep is None or count is None:
                     raise UserError(f"{path}, line {k}: ITEM: ATOMS comes before ITEM: TIMESTEP and "
                                     "ITEM: NUMBER OF ATOMS; the file is not a complete dump")
+                repeated = sorted({n for n in names if names.count(n) > 1})
+                if repeated:
+                    raise UserError(f"{path}, line {k}: the ATOMS header names column {repeated[0]} twice; "
+                                    "the dump is damaged")
                 missing = _missing_columns(names)
                 if missing:
                     raise UserError(f"{path}, timestep {timestep}: the dump has no column "
@@ -151,6 +235,7 @@ def read_dump(path: str | Path) -> list[DumpSnapshot]:
                                     f"{len(block[bad].split())} values, the ATOMS header names "
                                     f"{len(names)}; the dump is damaged")
                 table = values.reshape(count, len(names))
+                _check_atoms(table, names, lower, upper, f"{path}, timestep {timestep}", start)
                 order = np.argsort(table[:, names.index("id")], kind="stable")
                 columns = {n: table[order, j] for j, n in enumerate(names)}
                 columns["id"] = columns["id"].astype(np.int64)

@@ -152,6 +152,43 @@ def _alive(pid) -> bool:
     return True
 
 
+def check_meta(meta: dict, where) -> None:
+    """The parts of run.json the readers use have the shapes run.json is written with:
+    ``species`` (if any) a list of tables with a string ``name``, ``box`` (if any) a table of
+    ``lower`` and ``upper`` corners of three finite numbers, lower below upper, and
+    ``analysis`` (if any) a table.  Anything else is a UserError naming the key."""
+    import math
+
+    def damaged(what: str):
+        raise UserError(f"{where}: {what}; the run folder is damaged or from another version "
+                        "(see docs/run-folder.md)")
+
+    species = meta.get("species", [])
+    if not isinstance(species, list):
+        damaged("'species' is not a list")
+    for k, s in enumerate(species):
+        if not isinstance(s, dict) or not isinstance(s.get("name"), str):
+            damaged(f"species[{k}] has no string 'name'")
+    if meta.get("analysis") is not None and not isinstance(meta["analysis"], dict):
+        damaged("'analysis' is not a table")
+    box = meta.get("box")
+    if box is None:
+        return
+    if not isinstance(box, dict):
+        damaged("'box' is not a table of 'lower' and 'upper'")
+    corners = []
+    for key in ("lower", "upper"):
+        corner = box.get(key)
+        if (not isinstance(corner, list) or len(corner) != 3
+                or not all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
+                           for c in corner)):
+            damaged(f"box.{key} is not a list of three finite numbers")
+        corners.append(corner)
+    for axis, lo, hi in zip("xyz", *corners):
+        if not lo < hi:
+            damaged(f"box.upper {axis} = {hi!r} is not above box.lower {axis} = {lo!r} (an inverted box)")
+
+
 class RunFolder:
     """Read access to a run folder.  Raises UserError when ``path`` is not one; warns
     on stderr when the run is not complete (``warn``)."""
@@ -166,11 +203,14 @@ class RunFolder:
             raise UserError(f"{self.path} is not a taichi_dem run folder: it has no {META_NAME}. "
                             "Give the folder that 'taichi-dem run' wrote (default runs/<case name>/)")
         try:
-            self.meta = json.loads(meta.read_text())
-        except json.JSONDecodeError as exc:
+            self.meta = json.loads(meta.read_bytes().decode("utf-8"))
+        except OSError as exc:
+            raise UserError(f"cannot read {meta}: {exc.strerror}") from None
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise UserError(f"{meta} is not valid JSON ({exc}); the run folder is damaged") from None
         if not isinstance(self.meta, dict) or self.meta.get("format") != FORMAT_TAG:
             raise UserError(f"{meta} is not a taichi_dem run description (format tag missing)")
+        check_meta(self.meta, meta)
         self.status, self.status_note = run_status(self.meta)
         if warn and self.status != "complete":
             print(f"taichi-dem: warning: {self.path} is an incomplete run ({self.status}"
@@ -183,6 +223,8 @@ class RunFolder:
 
     @property
     def species_names(self) -> list[str]:
+        if "species" not in self.meta:
+            raise UserError(f"{self.path / META_NAME} names no species; the run folder is damaged")
         return [s["name"] for s in self.meta["species"]]
 
     def frames(self) -> list[tuple[float, Path]]:
