@@ -37,9 +37,9 @@ BAD_VALUES = {
     arguments.case_source: ["no_such_case", "{missing}/case.toml", "{dir}"],
     arguments.bench_bed: ["junk", "sr2:0", "lattice:-1", "sr2:x", "grid:10"],
 }
-# Options that take free text until their module gives them a type: commands/reproduce.py
-# is being refactored by another engineer; these three still take any string.
-UNTYPED_FOR_NOW = {("reproduce", "--out"), ("reproduce", "--cases"), ("reproduce", "--report-root")}
+# Options that take free text until their module gives them a type (commands/reproduce.py
+# is another engineer's to edit); the test below fails once one of them has a type.
+UNTYPED_FOR_NOW = {("reproduce", "--cases"), ("reproduce", "--report-root")}
 
 
 def commands() -> dict[str, argparse.ArgumentParser]:
@@ -110,6 +110,13 @@ def test_every_option_that_takes_a_value_has_a_type_the_sweep_knows():
                if not bad_values(a) and (name, max(a.option_strings, key=len)) not in UNTYPED_FOR_NOW]
     assert not unknown, ("options without a type from taichi_dem.arguments (or choices): "
                          + ", ".join(unknown))
+
+
+def test_the_options_left_untyped_still_are():
+    options = {(name, max(a.option_strings, key=len)): a for name, parser in commands().items()
+               for a in value_options(parser)}
+    for key in UNTYPED_FOR_NOW:
+        assert key in options and not bad_values(options[key]), f"{key} has a type now: drop it from UNTYPED_FOR_NOW"
 
 
 def test_the_sweep_covers_every_command():
