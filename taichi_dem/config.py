@@ -608,7 +608,7 @@ def _check_time_and_work(case: Case) -> None:
     work = estimate_work(case)
     if work.output_count > MAX_OUTPUT_COUNT:
         raise CaseError(f"time.output_interval = {interval:g} s over time.soak = {case.time.soak:g} s writes "
-                        f"{work.output_count:.3g} frames and table rows, more than {MAX_OUTPUT_COUNT:,}; use "
+                        f"{work.output_count:,} frames and table rows, more than {MAX_OUTPUT_COUNT:,}; use "
                         f"time.output_interval >= {case.time.soak / MAX_OUTPUT_COUNT:.3g} s")
     for key, steps, duration in (("time.soak", work.soak_steps, case.time.soak),
                                  ("preparation.max_time", work.settling_steps, case.preparation.max_time)):

@@ -104,13 +104,13 @@ def _check_atoms(table: np.ndarray, names: list[str], lower, upper, where: str, 
     bad = ~np.isfinite(table)
     if bad.any():
         row, col = np.argwhere(bad)[0]
-        fail(row, f"{names[col]} is {table[row, col]!r}, not a finite number")
+        fail(row, f"{names[col]} is {float(table[row, col])!r}, not a finite number")
     for name in ("id", "type"):
         values = table[:, names.index(name)]
         wrong = (values != np.round(values)) | (values < 1) | (values > 2 ** 53)
         if wrong.any():
             row = int(np.argmax(wrong))
-            fail(row, f"{name} {values[row]!r} is not a positive integer")
+            fail(row, f"{name} {float(values[row])!r} is not a positive integer")
     ids = table[:, names.index("id")]
     unique, first, counts = np.unique(ids, return_index=True, return_counts=True)
     if (counts > 1).any():
@@ -122,12 +122,12 @@ def _check_atoms(table: np.ndarray, names: list[str], lower, upper, where: str, 
             values = table[:, names.index(name)]
             if (values <= 0).any():
                 row = int(np.argmax(values <= 0))
-                fail(row, f"{name} {values[row]!r} is not positive")
+                fail(row, f"{name} {float(values[row])!r} is not positive")
             if name != "mass":
                 radius = values / 2 if name == "diameter" else values
                 if (radius > extent.max()).any():
                     row = int(np.argmax(radius > extent.max()))
-                    fail(row, f"{name} {values[row]!r} is larger than the box (largest side {extent.max():g})")
+                    fail(row, f"{name} {float(values[row])!r} is larger than the box (largest side {extent.max():g})")
     for group in POSITION_COLUMNS:
         if not all(n in names for n in group):
             continue
