@@ -569,26 +569,34 @@ def _check_name(name: str) -> None:
                         "e.g. name = \"mixed_sr2\"")
 
 
+# An explicit sphere may press into a wall (a packed bed's spheres do, into the floor
+# under the bed's weight) by up to this fraction of its radius; deeper, it is through
+# the wall and would be shot out.
+WALL_OVERLAP_LIMIT = 0.5
+
+
 def _check_particles_inside(case: Case) -> None:
-    """Explicit spheres lie inside the box: their centres in it, and clear of every
-    wall the box has by their radius (a sphere through a wall would be shot out)."""
+    """Explicit spheres lie inside the box: their centres in it, and no deeper into a
+    wall the box has than WALL_OVERLAP_LIMIT of their radius."""
     radius = {s.name: s.radius for s in case.species}
     lower, upper = case.box.lower, case.box.upper
     source = case.preparation.file
     for k, p in enumerate(case.preparation.particles):
         r = radius[p.species]
+        clearance = (1.0 - WALL_OVERLAP_LIMIT) * r
         for axis, name in enumerate("xyz"):
             c = p.x[axis]
-            lo = lower[axis] + (r if f"{name}-" in case.box.walls else 0.0)
-            hi = upper[axis] - (r if f"{name}+" in case.box.walls else 0.0)
+            lo = lower[axis] + (clearance if f"{name}-" in case.box.walls else 0.0)
+            hi = upper[axis] - (clearance if f"{name}+" in case.box.walls else 0.0)
             if not lo <= c <= hi:
                 through = (f"{name}-" in case.box.walls and c < lo) or (f"{name}+" in case.box.walls and c > hi)
                 what = (f"crosses the {name}{'-' if c < lo else '+'} wall (its radius is {r:g} m)" if through
                         else "lies outside the box")
                 where = f" (row {k + 1} of {source}, after the header)" if source else ""
                 raise CaseError(f"preparation.particles[{k}]{where}: the sphere at "
-                                f"{name} = {c:g} m {what}; its centre must lie in [{lo:g}, {hi:g}] m along {name}, "
-                                "inside the box by its radius at each wall: move it or enlarge the box")
+                                f"{name} = {c:g} m {what}; its centre must lie in [{lo:g}, {hi:g}] m along {name} "
+                                f"(a sphere may press into a wall by {WALL_OVERLAP_LIMIT:g} of its radius at most): "
+                                "move it or enlarge the box")
 
 
 def _check_time_and_work(case: Case) -> None:

@@ -172,11 +172,13 @@ def test_preparation_file_that_is_not_a_string():
 
 def test_a_sphere_through_a_wall_is_refused():
     walls = ["x-", "x+", "y-", "y+", "z-", "z+"]
-    through = explicit_case([sphere((0.0, 0.0, 0.0)), sphere((0.0, 0.0, -0.099))], walls=walls, radius=2e-3)
-    _refused(through, "preparation.particles[1]", "z = -0.099 m crosses the z- wall", "[-0.098, 0.098]")
+    through = explicit_case([sphere((0.0, 0.0, 0.0)), sphere((0.0, 0.0, -0.0995))], walls=walls, radius=2e-3)
+    _refused(through, "preparation.particles[1]", "z = -0.0995 m crosses the z- wall", "[-0.099, 0.099]")
     outside = explicit_case([sphere((0.5, 0.0, 0.0))], walls=(), radius=2e-3)
     _refused(outside, "x = 0.5 m lies outside the box")
     load_case(explicit_case([sphere((0.0, 0.0, -0.098))], walls=walls, radius=2e-3))  # touching is fine
+    # pressed into the floor by a tenth of its radius, as a packed bed's spheres are: fine
+    load_case(explicit_case([sphere((0.0, 0.0, -0.0982))], walls=walls, radius=2e-3))
 
 
 def test_min_time_above_max_time_is_refused():
@@ -219,7 +221,7 @@ def test_non_utf8_and_nul_csv_are_refused(tmp_path):
 
 
 def test_a_csv_sphere_through_a_wall_names_its_row(tmp_path):
-    data = _csv_case(tmp_path, "x,y,z,species\n0.01,0.01,0.01,fine\n0.01,0.01,0.001,fine\n")
+    data = _csv_case(tmp_path, "x,y,z,species\n0.01,0.01,0.01,fine\n0.01,0.01,0.0005,fine\n")
     _refused(data, "row 2 of", "crosses the z- wall")
 
 
