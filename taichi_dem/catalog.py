@@ -7,7 +7,7 @@ cases`` lists them.  A case is named by its file name without ``.toml``.
 """
 from __future__ import annotations
 
-import tomllib
+from ._toml import tomllib
 from importlib import resources
 from pathlib import Path
 

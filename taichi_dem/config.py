@@ -8,7 +8,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-import tomllib
+from ._toml import tomllib
 import types
 import typing
 from dataclasses import dataclass, field

@@ -131,7 +131,7 @@ def resumable_attempt(staging: Path, key: str, expected) -> Path | None:
     ended (on this host: waited for up to STOP_GRACE_S; elsewhere: its run.json says
     "interrupted"), it holds a checkpoint, and its resolved case equals
     ``expected()``; the one with the newest checkpoint, or None."""
-    import tomllib
+    from .._toml import tomllib
 
     from ..config import load_case
 
