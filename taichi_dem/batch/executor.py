@@ -109,7 +109,8 @@ def dask_client(options: ClusterOptions, echo=print):
         client = Client(cluster)
         echo(f"Dask: LocalCluster of {jobs} single-threaded worker processes at {cluster.scheduler_address}")
     try:
-        if "dashboard" in client.scheduler_info().get("services", {}):
+        wanted = cluster is None or options.dashboard is not None
+        if wanted and "dashboard" in client.scheduler_info().get("services", {}):
             import importlib.util
 
             if cluster is not None and importlib.util.find_spec("bokeh") is None:
