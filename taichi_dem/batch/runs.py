@@ -82,7 +82,7 @@ def folder_status(folder: Path, expected_case) -> str:
     if not (folder / "indices.csv").is_file():
         return "no indices.csv"
     try:
-        import tomllib
+        from .._toml import tomllib
 
         from ..config import load_case
 
