@@ -47,6 +47,7 @@ def assert_bitwise_equal(a: Path, b: Path) -> None:
     for meta in (meta_a, meta_b):
         meta.pop("wall_time")
         meta.pop("message", None)
+        meta.pop("writer")  # which process wrote it, and when
     assert meta_a == meta_b and meta_a["status"] == "complete"
 
 
