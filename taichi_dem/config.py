@@ -519,6 +519,8 @@ def validate(case: Case) -> None:
     if 2 * biggest >= min(size):
         raise CaseError(f"box: the largest sphere (diameter {2 * biggest:g} m) does not fit in the box "
                         f"(smallest side {min(size):g} m); enlarge the box or reduce the radius")
+    if case.execution.precision == "f32":
+        _check_f32_resolution(case)
     prep = case.preparation
     if prep.method == "explicit":
         if not prep.particles:
@@ -556,8 +558,6 @@ def validate(case: Case) -> None:
         raise CaseError(f"preparation.min_time = {prep.min_time:g} s exceeds preparation.max_time = {prep.max_time:g} s, "
                         "so settling could never finish; lower min_time or raise max_time")
     _check_time_and_work(case)
-    if case.execution.precision == "f32":
-        _check_f32_resolution(case)
 
 
 def _check_name(name: str) -> None:
