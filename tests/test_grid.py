@@ -139,12 +139,11 @@ def test_nan_position_does_not_crash_the_grid_in_debug_mode(tmp_path):
             [sphere((0, 0, 0)), sphere((0.01, 0, 0))], walls=["z-"])))
         x = sim.engine.state.x.to_numpy(); x[0] = np.nan
         sim.engine.state.x.from_numpy(x)
-        sim.step(5)
-        try:
-            sim.run({str(tmp_path / 'run')!r}, progress=False)
+        try:  # the step's list build meets the NaN before the runaway check halts the launch
+            sim.step(5)
         except taichi_dem.StabilityError as exc:
             print("GUARD:", exc)
     """)
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
-    assert "GUARD:" in result.stdout and "non-finite x" in result.stdout
+    assert "GUARD:" in result.stdout and "sphere id 1 has a non-finite or runaway position" in result.stdout
