@@ -289,9 +289,12 @@ class Simulation:
     def _write_case(self, out: Path) -> None:
         import tomli_w
 
+        from .config import estimate_work
+
         (out / "case.toml").write_text(tomli_w.dumps(self.case.to_dict()))
         log.info("case %s: %d spheres, dt = %.4g s, mode %s", self.case.name, self.case.particle_count(), self.dt,
                  self.engine.mode)
+        log.info("work: %s", estimate_work(self.case).describe())
 
     def _prepare_for_run(self, out: Path) -> None:
         from .io.writers import FrameWriter

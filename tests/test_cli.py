@@ -112,3 +112,25 @@ def test_a_run_into_a_folder_holding_a_run_is_refused_without_overwrite(tiny_run
     (tmp_path / "runs" / "tiny" / "run.json").write_text("{}")
     assert main(["run", str(case)]) == 2
     assert "runs/tiny already holds a run" in capsys.readouterr().err and not built
+
+
+def test_a_gpu_arch_without_a_gpu_is_one_line_not_a_crash(tmp_path, capsys):
+    from taichi_dem.devices import probe_gpu
+
+    if probe_gpu("gpu").available:
+        pytest.skip("this machine has a GPU")
+    assert main(["run", "demo", "--arch", "gpu", "--out", str(tmp_path / "run"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "--arch gpu: no GPU arch here" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_run_states_its_work_before_it_starts():
+    import taichi_dem
+    from taichi_dem.commands.run import describe_work
+
+    case = taichi_dem.load_case("cases/mixed_sr2.toml")
+    normal = describe_work(case)
+    assert "2,247 spheres" in normal and "49,217 soaking steps" in normal and "MiB" in normal
+    tiny_step = describe_work(taichi_dem.load_case("cases/mixed_sr2.toml", overrides=["time.step=1e-7"]))
+    assert "200,000,000 soaking steps" in tiny_step and " h on one core" in tiny_step

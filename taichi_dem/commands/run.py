@@ -34,6 +34,16 @@ def register(subparsers) -> None:
     p.set_defaults(func=run_command)
 
 
+def refuse_missing_gpu(arch: str) -> None:
+    """A GPU arch asked for on a machine without one is one line, not a crash:
+    Taichi is asked in a subprocess first (it may segfault where CUDA is missing)."""
+    from ..devices import probe_gpu
+
+    probe = probe_gpu(arch)
+    if not probe.available:
+        raise UserError(f"--arch {arch}: no GPU arch here ({probe.reason}); run on the CPU (--arch cpu, the default)")
+
+
 def refuse_earlier_run(out: Path, overwrite: bool, resume: bool = False) -> None:
     """A folder that holds a run (its run.json) is written into only with --overwrite,
     or continued with --resume (which needs a run that did not complete)."""
@@ -65,10 +75,29 @@ def run_command(args: argparse.Namespace) -> int:
     case = load_case(args.case, overrides=args.overrides)
     out = Path(args.out) if args.out else Path("runs") / case.name
     refuse_earlier_run(out, args.overwrite, args.resume)
+    if args.arch != "cpu":
+        refuse_missing_gpu(args.arch)
+    print(f"taichi-dem run: {case.name}: {describe_work(case)}", file=sys.stderr, flush=True)
     out = run_case(case, out, arch=args.arch, threads=args.threads, progress=False if args.no_progress else None,
                    resume=args.resume)
     print(f"run folder: {out}")
     return 0
+
+
+# A planning figure for the wall-time estimate: the fused step's cost per sphere and
+# step on one core of the machine BENCHMARKS.md was measured on (its engine tables).
+SECONDS_PER_PARTICLE_STEP = 3e-7
+
+
+def describe_work(case) -> str:
+    """The run's work before it starts (config.estimate_work) and a rough wall time,
+    so that an accidental tiny step is seen at once, not after hours."""
+    from ..config import estimate_work
+
+    work = estimate_work(case)
+    seconds = work.steps * work.spheres * SECONDS_PER_PARTICLE_STEP
+    wall = f"{seconds / 3600:.1f} h" if seconds > 5400 else f"{seconds / 60:.1f} min" if seconds > 90 else f"{seconds:.0f} s"
+    return f"{work.describe()}; stepping about {wall} on one core"
 
 
 def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress: bool | None = None,
