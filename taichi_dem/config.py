@@ -475,15 +475,9 @@ def load_case(source, overrides: list[str] | dict | None = None) -> Case:
 
 def tomllib_loads_file(path: Path) -> dict:
     """The TOML of a case file; unreadable, non-UTF-8 or malformed text is a CaseError."""
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise CaseError(f"cannot read the case file {path}: {exc.strerror}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise CaseError(f"{path} is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
-                        "save the case file as UTF-8") from None
+    from .io.text import read_text
+
+    text = read_text(path, "the case file", "save the case file as UTF-8")
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

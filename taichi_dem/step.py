@@ -83,6 +83,20 @@ def kernel_runs(phases) -> tuple:
     return tuple(out)
 
 
+def plan(items, entries_of) -> tuple:
+    """A step list as a launcher's entries: each run of phases between groups as
+    ``entries_of(phases)`` gives it, each group as ("group", group, its entries)."""
+    out, flat = [], []
+    for item in items:
+        if isinstance(item, Group):
+            out += entries_of(flat)
+            flat = []
+            out.append(("group", item, entries_of(item.phases)))
+        else:
+            flat.append(item)
+    return tuple(out) + tuple(entries_of(flat))
+
+
 @ti.data_oriented
 class Launcher:
     """Runs ``steps`` (phases and groups, in order) over ``state``'s active slots.
@@ -110,29 +124,12 @@ class Launcher:
         self.tail = tuple(tail)
         body = self.steps[:len(self.steps) - len(self.tail)]
         # Serial plan: ("once", phase), ("pass", phases), ("group", group, its entries).
-        plan, flat = [], []
-        for item in body:
-            if isinstance(item, Group):
-                plan += passes(flat)
-                flat = []
-                plan.append(("group", item, passes(item.phases)))
-            else:
-                flat.append(item)
-        plan += passes(flat)
-        self.merge_at = next((k for k, e in enumerate(plan) if e[0] == "pass" and e[1][0].kind == LOCAL), -1)
-        self.fused_plan = tuple(plan)
+        self.fused_plan = plan(body, passes)
+        self.merge_at = next((k for k, e in enumerate(self.fused_plan)
+                              if e[0] == "pass" and e[1][0].kind == LOCAL), -1)
         self.tail_plan = passes(self.tail)
         # Parallel plan: ("run", (once, loop)) or ("group", group, runs).
-        units, flat = [], []
-        for item in self.steps:
-            if isinstance(item, Group):
-                units += [("run", r) for r in kernel_runs(flat)]
-                flat = []
-                units.append(("group", item, kernel_runs(item.phases)))
-            else:
-                flat.append(item)
-        units += [("run", r) for r in kernel_runs(flat)]
-        self.units = tuple(units)
+        self.units = plan(self.steps, lambda phases: tuple(("run", r) for r in kernel_runs(phases)))
 
     # ------------------------------------------------------------ shared
     def count_from(self, steps_done: int) -> None:
@@ -205,7 +202,7 @@ class Launcher:
     # ------------------------------------------------------------ parallel
     def kernel_run(self, unit: int, part: int) -> tuple:
         entry = self.units[unit]
-        return entry[1] if entry[0] == "run" else entry[2][part]
+        return entry[1] if entry[0] == "run" else entry[2][part][1]
 
     @ti.kernel
     def parallel_run(self, unit: ti.template(), part: ti.template(), tick: ti.template(), soak_start: float,

@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 from ..errors import CaseError
+from .text import read_text
 
 PARTICLE_CSV_COLUMNS = ("x", "y", "z", "species", "vx", "vy", "vz", "wx", "wy", "wz")
 
@@ -31,15 +32,7 @@ def read_particle_csv(path: Path) -> list[dict]:
     files, ragged rows and unknown columns are CaseErrors naming the file and line."""
     if not path.is_file():
         raise CaseError(f"preparation.file: {path} does not exist")
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise CaseError(f"preparation.file: cannot read {path}: {exc.strerror}") from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise CaseError(f"preparation.file: {path} is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
-                        f"{exc.start}); save the CSV as UTF-8") from None
+    text = read_text(path, "preparation.file:", "save the CSV as UTF-8", encoding="utf-8-sig")
     try:
         reader = csv.reader(io.StringIO(text, newline=""))
         rows = [(reader.line_num, row) for row in reader if any(cell.strip() for cell in row)]
