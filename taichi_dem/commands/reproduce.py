@@ -30,8 +30,9 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser(
         "reproduce", help="run the whole study (or a group of it) and draw its figures",
-        description="Run the study's cases (SPEC.md section 2) at seeds 1..N, one run folder each, as Dask "
-                    "tasks, skipping runs already complete (an incomplete run restarts from its start), then "
+        description="Run the study's cases (its case matrix: docs/study.md) at seeds 1..N, one run folder each, "
+                    "as Dask tasks, skipping runs already complete (an incomplete run continues from its "
+                    "checkpoint where it has one, else restarts), then "
                     "draw each group's figures (mean over seeds with a band); --report also regenerates "
                     "REPRODUCTION.md. See docs/study.md and docs/cluster.md.")
     p.add_argument("--group", action="append", choices=GROUP_NAMES, metavar="NAME",
