@@ -8,6 +8,7 @@ Layout (see docs/run-folder.md)::
     diagnostics.csv   t, step, kinetic energy, contacts, overlaps, bed height, dt
     indices.csv       mixing and percolation indices at every output time
     run.log           the log
+    checkpoint.npz    the soak's last checkpoint (checkpoint.py; --resume continues from it)
     images/           snapshot renders;  plots/  charts
 """
 from __future__ import annotations
