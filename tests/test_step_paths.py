@@ -106,12 +106,14 @@ def test_the_step_order_is_the_documented_one():
     from taichi_dem import engine as engine_module
     from taichi_dem.step import Group
 
+    from taichi_dem.engine import Engine
+
     case = taichi_dem.load_case(swelling_bed("fused", "dense"))
-    sim = taichi_dem.Simulation(case)
-    names = [item.name for item in sim.engine.step_phases()]
+    engine = Engine(case, case.particle_count())  # the list, without compiling a launch
+    names = [item.name for item in engine.step_phases()]
     documented = re.search(r"The step, in order:\n(.*?)\n(?:and|\n)", engine_module.__doc__, re.S).group(1)
     assert names == [w for w in re.split(r"[\s\->]+", documented) if w]
-    rebuild = next(item for item in sim.engine.step_phases() if isinstance(item, Group))
+    rebuild = next(item for item in engine.step_phases() if isinstance(item, Group))
     assert rebuild.name == "rebuild_if_due" and [p.name for p in rebuild.phases][-2:] == ["list_near_walls",
                                                                                          "finish_build"]
-    sim.close()
+    engine.close()
