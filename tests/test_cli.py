@@ -81,6 +81,7 @@ def test_missing_case_file(capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # two whole runs; the refusal itself is tested fast below
 def test_a_second_run_into_the_same_folder_leaves_no_stale_frames(tmp_path):
     path = tmp_path / "tiny.toml"
     path.write_text(tomli_w.dumps(generated_case(counts=(20, 3))))

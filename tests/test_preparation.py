@@ -16,6 +16,7 @@ def test_random_positions_do_not_overlap_and_stay_inside():
     assert np.all(x - radii[:, None] >= 0) and np.all(x + radii[:, None] <= 0.03)
 
 
+@pytest.mark.slow  # two preparations of a bed; determinism is also checked bitwise in tests/batch and test_checkpoint
 def test_same_seed_same_bed_and_bed_at_rest():
     case = taichi_dem.load_case(generated_case())
     a, b = taichi_dem.Simulation(case), taichi_dem.Simulation(case)

@@ -57,10 +57,12 @@ def soak_sr2(bed, fraction, tmp_path):
         sim.close()
 
 
+@pytest.mark.slow  # the study's bed settled and soaked: a long run
 def test_sr2_bed_soaks_quietly_just_below_its_boundary(settled_sr2_bed, tmp_path):
     soak_sr2(settled_sr2_bed, 0.4, tmp_path)
 
 
+@pytest.mark.slow  # the study's bed settled and soaked: a long run
 def test_sr2_bed_blows_up_just_above_its_boundary(settled_sr2_bed, tmp_path):
     from taichi_dem.errors import StabilityError
 

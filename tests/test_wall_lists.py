@@ -31,6 +31,7 @@ def soak(bed, skip: bool, mode: str, steps: int = 50) -> dict:
     return out
 
 
+@pytest.mark.slow  # settles a bed first; the wall lists are tested fast by the tests below
 @pytest.mark.parametrize("mode", ["fused", "parallel"])
 def test_skipping_far_walls_changes_nothing_but_round_off(settled_bed, mode):
     listed, every = soak(settled_bed, True, mode), soak(settled_bed, False, mode)
