@@ -27,6 +27,7 @@ def last_finite(path: Path, column: str) -> float:
     return float(values[np.isfinite(values)][-1])
 
 
+@pytest.mark.slow  # four runs on a cluster; the executor's cluster tests stay in the default suite
 def test_sweep_runs_the_grid_and_summarises_it(tmp_path, capsys):
     out = tmp_path / "sweep"
     assert sweep(out) == 0
