@@ -691,19 +691,18 @@ def estimate_work(case: Case) -> Work:
     The memory counts the engine's per-sphere fields (state, wall springs, swelling,
     neighbour lists and their rebuild copies, the dense grid's renumbering twins), the
     grid's cells and two host snapshots; the neighbour capacity and the grid layout
-    follow grid.estimate_capacity and grid.choose_layout."""
+    are the grid's own rules (sizing.py)."""
     n = case.particle_count()
     dt = case.time_step()
     real = 4 if case.execution.precision == "f32" else 8
     index = 4
+    from . import sizing
+
     capacity = case.contact.neighbour_capacity or neighbour_capacity(case)
-    radii = [s.radius for s in case.species]
-    cell = 2.0 * max(radii) + case.contact.skin_fraction * min(radii)
-    limits = [max(1, int(math.floor((u - l) / cell))) for l, u in zip(case.box.lower, case.box.upper)]
-    layout = case.contact.grid
-    if layout == "auto":
-        layout = "dense" if math.prod(limits) <= 16 * max(n, 128) else "hashed"
-    cells = math.prod(limits) if layout == "dense" else max(1024, 1 << math.ceil(math.log2(2 * max(n, 1))))
+    cell = sizing.smallest_cell_size([s.radius for s in case.species], case.contact.skin_fraction)
+    layout = sizing.choose_layout(case.contact.grid, n, case.box.lower, case.box.upper, cell)
+    cells = (math.prod(sizing.dense_cell_limits(case.box.lower, case.box.upper, cell)) if layout == "dense"
+             else sizing.bucket_count_for(max(n, 1)))
     state = 20 * real + 2 * index
     walls = 18 * real + index
     swelling = 6 * real + index
@@ -720,17 +719,12 @@ def estimate_work(case: Case) -> Work:
 
 
 def neighbour_capacity(case: Case) -> int:
-    """The automatic neighbour capacity (contact.neighbour_capacity = 0): the formula of
-    grid.estimate_capacity on the radii at the start and the end of soaking."""
-    worst = 1
-    for t in (0.0, case.time.soak):
-        radii = [s.radius_at(t) for s in case.species]
-        skin = case.contact.skin_fraction * min(radii)
-        for ra in radii:
-            for rb in radii:
-                shell = (ra + rb + skin) ** 3 - ra ** 3
-                worst = max(worst, math.ceil(shell / rb ** 3))
-    return 2 * worst + 8
+    """The automatic neighbour capacity (contact.neighbour_capacity = 0): sized on the
+    radii at the start and the end of soaking (sizing.estimate_capacity)."""
+    from .sizing import estimate_capacity
+
+    radii_over_time = [tuple(s.radius_at(t) for s in case.species) for t in (0.0, case.time.soak)]
+    return estimate_capacity(radii_over_time, case.contact.skin_fraction)
 
 
 def _check_f32_resolution(case: Case) -> None:

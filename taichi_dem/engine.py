@@ -20,11 +20,11 @@ import numpy as np
 import taichi as ti
 
 from . import integrator
-from .config import Case
+from .config import Case, neighbour_capacity
 from .contact import geometry, history
 from .contact.model import ContactModel
 from .fields import FieldAllocator
-from .grid import NeighbourGrid, estimate_capacity
+from .grid import NeighbourGrid
 from .runaway import RunawayCheck
 from .runtime import cpu_threads
 from .state import ParticleState
@@ -60,10 +60,7 @@ def sorting_on(case: Case, count: int) -> bool:
 
 
 def capacity_for(case: Case) -> int:
-    if case.contact.neighbour_capacity:
-        return case.contact.neighbour_capacity
-    radii_over_time = [tuple(s.radius_at(t) for s in case.species) for t in (0.0, case.time.soak)]
-    return estimate_capacity(radii_over_time, case.contact.skin_fraction)
+    return case.contact.neighbour_capacity or neighbour_capacity(case)
 
 
 @ti.data_oriented

@@ -35,12 +35,13 @@ import taichi as ti
 
 from .contact import history
 from .errors import CapacityError
+from .sizing import (DENSE_CELLS_PER_SPHERE, bucket_count_for, choose_layout, dense_cell_limits,  # noqa: F401
+                     estimate_capacity, smallest_cell_size)
 
 CELL_CLAMP = 1 << 20  # cell indices are clamped to +-2^20: a NaN or runaway position
 # must not become an out-of-range index (that segfaults the CPU backend).
 
 
-DENSE_CELLS_PER_SPHERE = 16  # a dense build prefix-sums every cell: this bound keeps that pass small
 # Rows of three cells (dz, dy offsets) holding a dense-grid sphere's partners j > i once
 # cells are in slot order: its own row (from the next slot on), then the four rows above.
 UPPER_ROWS = ((0, 0), (0, 1), (1, -1), (1, 0), (1, 1))
@@ -61,28 +62,6 @@ def _copy_slot(dst: ti.template(), a, src: ti.template(), b):
             dst[a, w] = src[b, w]
     else:
         dst[a] = src[b]
-
-
-def bucket_count_for(n: int) -> int:
-    return max(1024, 1 << math.ceil(math.log2(2 * n)))
-
-
-def dense_cell_limits(lower, upper, smallest_cell: float) -> tuple[int, int, int]:
-    """Most cells along each axis a dense grid over the box will ever use."""
-    return tuple(max(1, int(math.floor((u - l) / smallest_cell))) for l, u in zip(lower, upper))
-
-
-def choose_layout(requested: str, count: int, lower, upper, smallest_cell: float) -> str:
-    if requested != "auto":
-        return requested
-    limits = dense_cell_limits(lower, upper, smallest_cell)
-    return "dense" if math.prod(limits) <= DENSE_CELLS_PER_SPHERE * max(count, 128) else "hashed"
-
-
-def smallest_cell_size(radii, skin_fraction: float) -> float:
-    """The smallest cell edge a build can take: 2 r_max + skin at the dry radii
-    (radii only grow)."""
-    return 2.0 * max(radii) + skin_fraction * min(radii)
 
 
 @ti.data_oriented
@@ -511,25 +490,3 @@ class NeighbourGrid:
             f"a sphere has {needed} neighbours within reach but the neighbour list holds "
             f"{self.capacity}; set contact.neighbour_capacity = {suggestion} in the case "
             f"(or --set contact.neighbour_capacity={suggestion})")
-
-
-def estimate_capacity(radii_by_species_over_time, skin_fraction: float) -> int:
-    """Neighbour-list capacity from the radii each species takes over the run
-    (a list of per-species radius tuples, e.g. at the start and end of soaking).
-
-    Spheres of species b with centres within r_a + r_b + skin of a sphere of radius
-    r_a number about (solid fraction) x shell volume / r_b^3; sized for the worst
-    (smallest) neighbour species at solid fraction 1 (soft spheres overlapping by a
-    quarter of their radius pack beyond 0.74), then doubled plus 8: a smaller margin
-    overflowed in one of the study's fast-swelling beds (BENCHMARKS.md, "Measurements
-    behind the defaults").
-    """
-    worst = 1
-    for radii in radii_by_species_over_time:
-        skin = skin_fraction * min(radii)
-        for ra in radii:
-            for rb in radii:
-                reach = ra + rb + skin
-                shell = reach ** 3 - ra ** 3
-                worst = max(worst, math.ceil(shell / rb ** 3))
-    return 2 * worst + 8
