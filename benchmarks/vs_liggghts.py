@@ -93,24 +93,16 @@ def bed_state(p, case) -> dict:
 
 
 def write_liggghts_data(p, case, path: str) -> None:
-    """Our settled bed as a LIGGGHTS data file (atom_style granular; type 1 fine, 2 coarse)."""
+    """Our settled bed as a LIGGGHTS data file (atom_style granular; type 1 fine, 2 coarse,
+    3 declared for the walls of sr2_from_data.in)."""
+    import numpy as np
+
+    from taichi_dem.io.liggghts_data import write_data_file
+
     fine_species = min(range(len(case.species)), key=lambda s: case.species[s].radius)
-    lo, hi = [float(c) for c in case.box.lower], [float(c) for c in case.box.upper]
-    n = len(p["x"])
-    lines = ["taichi_dem settled SR 2 bed", "", f"{n} atoms", "3 atom types", "",
-             f"{lo[0]!r} {hi[0]!r} xlo xhi", f"{lo[1]!r} {hi[1]!r} ylo yhi", f"{lo[2]!r} {hi[2]!r} zlo zhi", "",
-             "Atoms", ""]
-    for i in range(n):
-        t = 1 if p["species"][i] == fine_species else 2
-        r = float(p["radius"][i])
-        density = float(p["mass"][i]) / (4.0 / 3.0 * 3.141592653589793 * r ** 3)
-        x = [float(c) for c in p["x"][i]]
-        lines.append(f"{i + 1} {t} {2 * r!r} {density!r} {x[0]!r} {x[1]!r} {x[2]!r}")
-    lines += ["", "Velocities", ""]
-    for i in range(n):
-        v, w = [float(c) for c in p["v"][i]], [float(c) for c in p["omega"][i]]
-        lines.append(f"{i + 1} {v[0]!r} {v[1]!r} {v[2]!r} {w[0]!r} {w[1]!r} {w[2]!r}")
-    Path(path).write_text("\n".join(lines) + "\n")
+    types = np.where(p["species"] == fine_species, 1, 2)
+    write_data_file(path, p, types, case.box.lower, case.box.upper, atom_types=3,
+                    title="taichi_dem settled SR 2 bed: type 1 = fine, type 2 = coarse")
 
 
 def run_ours(steps: int, threads: int, bed_out: str | None = None) -> dict:

@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "taichi_dem.commands.cases",
     "taichi_dem.analysis.commands",
     "taichi_dem.render.commands",
+    "taichi_dem.commands.export_liggghts",
     "taichi_dem.commands.reproduce",
     "taichi_dem.commands.sweep",
     "taichi_dem.commands.bench",

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import CaseError
-from .io.particles import read_particle_csv
+from .io.bed_file import read_bed
 from .physics import MASS_RULES, SWELLING_LAWS, radius_factor, rayleigh_time
 
 WALL_NAMES = ("x-", "x+", "y-", "y+", "z-", "z+")
@@ -143,6 +143,8 @@ class ExplicitParticle:
     x: tuple[float, float, float] = field(metadata={"len": 3})
     v: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), metadata={"len": 3, "check": _check(_all_within(SPEED_LIMIT), "velocity components within +-1e4 m/s")})
     omega: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), metadata={"len": 3, "check": _check(_all_within(SPIN_LIMIT), "angular velocity components within +-1e7 rad/s")})
+    # The sphere's dry radius (a LIGGGHTS bed file gives one per sphere); none: the species' radius.
+    radius: float | None = field(default=None, metadata={"check": _check(_within(*RADIUS_RANGE), "a radius in [1e-7, 1e3] m")})
 
 
 @dataclass(frozen=True)
@@ -152,6 +154,10 @@ class Preparation:
     order: tuple[str, ...] = ()
     particles: tuple[ExplicitParticle, ...] = ()
     file: str = ""
+    # A LIGGGHTS bed file's atom types to species names ({1 = "fine", 2 = "coarse"}), and
+    # the timestep of the dump frame to read (none: the last).
+    types: dict[str, str] = field(default_factory=dict)
+    dump_timestep: int | None = field(default=None, metadata={"check": _check(_non_negative, "a timestep >= 0 of the dump")})
     # Generation: spheres are placed at random without overlap in a column of the
     # box whose solid fraction is this (random sequential addition jams near 0.38).
     generation_solid_fraction: float = field(default=0.2, metadata={"check": _check(lambda v: 0 < v <= 0.35, "a solid fraction in (0, 0.35]")})
@@ -284,7 +290,7 @@ class Case:
                     if f.metadata.get("internal"):
                         continue
                     v = getattr(obj, f.name)
-                    if v is None or (f.name in ("particles", "order", "pairs") and not v) or (f.name == "file" and not v):
+                    if v is None or (f.name in ("particles", "order", "pairs", "types") and not v) or (f.name == "file" and not v):
                         continue
                     out[f.name] = plain(v)
                 return out
@@ -463,11 +469,14 @@ def load_case(source, overrides: list[str] | dict | None = None) -> Case:
         for key, val in items:
             apply_override(data, key, val)
     prep = data.get("preparation")
-    if isinstance(prep, dict) and prep.get("file"):
-        if not isinstance(prep["file"], str):
-            raise CaseError(f"preparation.file: expected a string (a CSV path), got {prep['file']!r}")
-        prep["particles"] = read_particle_csv(base_dir / prep["file"])
+    if isinstance(prep, dict) and prep.get("file") and not isinstance(prep["file"], str):
+        raise CaseError(f"preparation.file: expected a string (the path of a bed file), got {prep['file']!r}")
     case = _build(Case, data, "")
+    if case.preparation.file:
+        prep = case.preparation
+        particles = read_bed(base_dir / prep.file, prep.types, prep.dump_timestep, case)
+        particles = _coerce(particles, tuple[ExplicitParticle, ...], "preparation.particles")
+        case = dataclasses.replace(case, preparation=dataclasses.replace(prep, particles=particles))
     case = dataclasses.replace(case, source=str(source) if not isinstance(source, dict) else "")
     validate(case)
     return case
@@ -516,6 +525,10 @@ def validate(case: Case) -> None:
     if case.execution.precision == "f32":
         _check_f32_resolution(case)
     prep = case.preparation
+    for key, given in (("preparation.types", prep.types), ("preparation.dump_timestep", prep.dump_timestep is not None)):
+        if given and not prep.file:
+            raise CaseError(f"{key} is given without preparation.file; it applies to a LIGGGHTS bed file only: "
+                            f"give preparation.file or remove {key}")
     if prep.method == "explicit":
         if not prep.particles:
             raise CaseError("preparation.particles: an explicit preparation needs particles (inline list or preparation.file)")
@@ -576,7 +589,7 @@ def _check_particles_inside(case: Case) -> None:
     lower, upper = case.box.lower, case.box.upper
     source = case.preparation.file
     for k, p in enumerate(case.preparation.particles):
-        r = radius[p.species]
+        r = radius[p.species] if p.radius is None else p.radius
         clearance = (1.0 - WALL_OVERLAP_LIMIT) * r
         for axis, name in enumerate("xyz"):
             c = p.x[axis]

@@ -121,7 +121,7 @@ class Simulation:
             k = int(np.argmax(outside))
             raise UserError(f"preparation.particles[{k}].x = {x[k].tolist()} lies outside the box "
                             f"{lower.tolist()} to {upper.tolist()}")
-        radius = np.array([case.species[s].radius for s in species])
+        radius = np.array([case.species[s].radius if p.radius is None else p.radius for s, p in zip(species, parts)])
         mass = dry_mass(case, species, radius)
         self.engine.load(x, np.array([p.v for p in parts], float), np.array([p.omega for p in parts], float),
                          radius, radius, mass, mass, species)
