@@ -48,11 +48,15 @@ def write(folder: Path, engine, host: dict) -> Path:
     tmp = path.with_name(path.name + ".tmp")
     arrays = {name: field.to_numpy() for name, field in device_fields(engine).items()}
     arrays[HOST_KEY] = np.frombuffer(json.dumps({"format": FORMAT, **host}, default=_plain).encode(), dtype=np.uint8)
-    with open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:  # a full disk: the previous checkpoint stays, the partial one goes
+        tmp.unlink(missing_ok=True)
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
     return path
 
 

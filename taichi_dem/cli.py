@@ -14,7 +14,7 @@ import argparse
 import importlib
 import sys
 
-from .errors import Interrupted, UserError
+from .errors import Interrupted, UserError, describe_os_error
 
 # Modules that register sub-commands, in the order they appear in --help.
 COMMAND_MODULES = [
@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         if exc.filename is None:
             raise
-        print(f"taichi-dem {args.command}: error: {exc.filename}: {exc.strerror}", file=sys.stderr)
+        print(f"taichi-dem {args.command}: error: {describe_os_error(exc)}", file=sys.stderr)
         return 2
     except Interrupted as exc:  # a soak stopped by SIGINT or SIGTERM, with its checkpoint
         print(f"taichi-dem {args.command}: {exc}", file=sys.stderr)

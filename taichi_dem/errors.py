@@ -28,3 +28,21 @@ class Interrupted(KeyboardInterrupt):
     def __init__(self, signal_number: int, message: str = ""):
         super().__init__(message)
         self.signal_number = signal_number
+
+
+def describe_os_error(exc: OSError, resume_hint: str = "") -> str:
+    """One line for a file that could not be written or read: the path, the system's
+    reason, and what to do (``resume_hint``, e.g. how to continue, is appended)."""
+    import errno
+
+    where = f"{exc.filename}: " if exc.filename is not None else ""
+    line = f"{where}{exc.strerror or exc}"
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        line += "; free space on that disk (or give --out a folder on another disk)"
+    elif exc.errno == errno.EFBIG:
+        line += "; the file outgrew the largest file allowed here (ulimit -f, or the file system's limit)"
+    elif exc.errno == errno.EROFS:
+        line += "; the file system is read-only: give --out a folder on a writable disk"
+    elif exc.errno in (errno.EACCES, errno.EPERM):
+        line += "; give --out a folder you may write to"
+    return line + (f", {resume_hint}" if resume_hint else "")

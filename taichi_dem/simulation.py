@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import Case, load_case
-from .errors import Interrupted, UserError
+from .errors import Interrupted, UserError, describe_os_error
 from .runtime import cpu_threads, ensure_taichi
 
 log = logging.getLogger("taichi_dem")
@@ -227,11 +227,20 @@ class Simulation:
                          int(self.engine.grid.rebuild_count[None]))
                 status.finish("complete", wall_time=wall)  # a signal from here on finds the run complete
         except Interrupted as exc:
-            status.finish("interrupted", message=str(exc), signal=signal.Signals(exc.signal_number).name)
+            _mark(status, "interrupted", message=str(exc), signal=signal.Signals(exc.signal_number).name)
             log.error("run interrupted: %s", exc)
             raise
+        except OSError as exc:  # a disk fault (full, read-only): one line naming the file
+            if exc.filename is None:
+                raise
+            resumable = bool(self.operations) and (out / "checkpoint.npz").is_file()
+            message = describe_os_error(exc, f"then continue with taichi-dem run CASE --out {out} --resume"
+                                        if resumable else "")
+            _mark(status, "failed", message=message)
+            log.error("run failed: %s", message)
+            raise UserError(message) from None
         except BaseException as exc:
-            status.finish("failed", message=str(exc) or type(exc).__name__)
+            _mark(status, "failed", message=str(exc) or type(exc).__name__)
             log.error("run failed: %s", status.meta["message"])
             raise
         finally:
@@ -290,8 +299,9 @@ class Simulation:
         import tomli_w
 
         from .config import estimate_work
+        from .io.atomic import write_file
 
-        (out / "case.toml").write_text(tomli_w.dumps(self.case.to_dict()))
+        write_file(out / "case.toml", tomli_w.dumps(self.case.to_dict()))
         log.info("case %s: %d spheres, dt = %.4g s, mode %s", self.case.name, self.case.particle_count(), self.dt,
                  self.engine.mode)
         log.info("work: %s", estimate_work(self.case).describe())
@@ -389,8 +399,25 @@ class _signals_stop:
         return False
 
 
+def _mark(status, state: str, **fields) -> None:
+    """Record how the run ended in run.json if the disk still lets it be written (a
+    full disk may not): the error that ended the run is reported either way."""
+    try:
+        status.finish(state, **fields)
+    except OSError as exc:
+        log.error("run.json could not be marked %s: %s", state, describe_os_error(exc))
+
+
+class _LogFile(logging.FileHandler):
+    """run.log; a line that cannot be written (a full disk) is dropped, not printed
+    with a traceback: the run's own error says what failed."""
+
+    def handleError(self, record) -> None:
+        pass
+
+
 def _open_log(path: Path, append: bool = False) -> logging.Handler:
-    handler = logging.FileHandler(path, mode="a" if append else "w")
+    handler = _LogFile(path, mode="a" if append else "w")
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
     log.addHandler(handler)
     log.setLevel(logging.INFO)

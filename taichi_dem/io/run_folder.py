@@ -14,6 +14,7 @@ Layout (see docs/run-folder.md)::
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 import socket
@@ -21,6 +22,7 @@ import sys
 from pathlib import Path
 
 from ..errors import UserError
+from .atomic import LineAppender, write_file
 from .vtk_series import read_frame, read_pvd
 
 META_NAME = "run.json"
@@ -29,31 +31,27 @@ FORMAT_TAG = "taichi_dem-run"
 
 
 def write_json_atomic(path: Path, data: dict) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=False))
-    os.replace(tmp, path)
+    write_file(path, json.dumps(data, indent=2, sort_keys=False))
 
 
 class CsvLog:
-    """A CSV table appended row by row and flushed each time, so nothing written is
-    lost if the run stops.  Columns are fixed by the first row."""
+    """A CSV table appended row by row, each row in one write (atomic.LineAppender),
+    so that nothing written is lost if the run stops and no row is left half written
+    by a failed write.  Columns are fixed by the first row."""
 
     def __init__(self, path: str | Path, columns: list[str] | None = None):
         self.path = Path(path)
         self.columns = columns
         self.rows = 0
-        self._fh = None
-        self._writer = None
+        self._file = None
 
     def append(self, row: dict) -> None:
-        if self._writer is None:
+        header = self._file is None
+        if header:
             if self.columns is None:
                 self.columns = list(row)
-            self._fh = open(self.path, "w", newline="")
-            self._writer = csv.DictWriter(self._fh, fieldnames=self.columns, extrasaction="ignore")
-            self._writer.writeheader()
-        self._writer.writerow({k: _fmt(row.get(k)) for k in self.columns})
-        self._fh.flush()
+            self._file = LineAppender(self.path, fresh=True)
+        self._file.append(_csv_lines([self.columns] if header else [], [_fmt(row.get(k)) for k in self.columns]))
         self.rows += 1
 
     def resume(self, rows: int) -> None:
@@ -64,25 +62,36 @@ class CsvLog:
         if rows == 0:
             self.rows = 0
             return
-        with open(self.path, newline="") as fh:
-            lines = list(csv.reader(fh))
+        lines = list(csv.reader(io.StringIO(_whole_lines(self.path))))
         if len(lines) < rows + 1:
             raise UserError(f"{self.path} holds {len(lines) - 1} rows, fewer than the {rows} the checkpoint "
                             "recorded; the run folder was changed since: run it again with --overwrite")
         self.columns = self.columns or lines[0]
-        tmp = self.path.with_suffix(self.path.suffix + ".tmp")
-        with open(tmp, "w", newline="") as fh:
-            csv.writer(fh).writerows(lines[:rows + 1])
-        os.replace(tmp, self.path)
-        self._fh = open(self.path, "a", newline="")
-        self._writer = csv.DictWriter(self._fh, fieldnames=self.columns, extrasaction="ignore")
+        write_file(self.path, _csv_lines(lines[:rows + 1]))
+        self._file = LineAppender(self.path, fresh=False)
         self.rows = rows
 
     def close(self) -> None:
-        if self._fh is not None:
-            self._fh.close()
-            self._fh = None
-            self._writer = None
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+def _csv_lines(rows: list, last: list | None = None) -> str:
+    buffer = io.StringIO(newline="")
+    writer = csv.writer(buffer)
+    writer.writerows(rows)
+    if last is not None:
+        writer.writerow(last)
+    return buffer.getvalue()
+
+
+def _whole_lines(path: Path) -> str:
+    """A table's text up to its last newline: a row cut short by a kill inside its
+    write (without its newline) is not a row."""
+    with open(path, encoding="utf-8", newline="") as fh:
+        text = fh.read()
+    return text[:text.rfind("\n") + 1]
 
 
 def _fmt(value):
@@ -103,12 +112,11 @@ def _fmt(value):
 
 
 def read_csv(path: str | Path) -> dict[str, list]:
-    """Read a CSV written by CsvLog into columns of floats (empty cells become nan)."""
+    """Read a CSV written by CsvLog into columns of floats (empty cells become nan);
+    a last line without its newline (a kill inside its write) is not read."""
     import numpy as np
 
-    path = Path(path)
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    rows = list(csv.DictReader(io.StringIO(_whole_lines(path))))
     if not rows:
         return {}
     out = {}

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import atomic
+
 # Arrays written to every frame, with their numpy dtype and number of components.
 POINT_ARRAYS = {
     "id": (np.int64, 1),
@@ -64,14 +66,15 @@ def write_frame(path: str | Path, snapshot: dict) -> None:
         arr.SetName(name)
         poly.GetPointData().AddArray(arr)
     writer = vtk.vtkXMLPolyDataWriter()
-    writer.SetFileName(str(path))
+    writer.WriteToOutputStringOn()  # encoded in memory, then written whole (atomic.write_file)
     writer.SetInputData(poly)
     writer.SetCompressorTypeToZLib()
     writer.SetCompressionLevel(1)
     writer.SetDataModeToAppended()
     writer.EncodeAppendedDataOff()
     if not writer.Write():
-        raise OSError(f"VTK could not write {path}")
+        raise RuntimeError(f"VTK could not encode the frame {path}")
+    atomic.write_file(path, writer.GetOutputString())
 
 
 def read_frame(path: str | Path) -> dict:
@@ -111,6 +114,8 @@ class PvdSeries:
         self._fresh = True
 
     def _remove_frames_from(self, index: int) -> None:
+        for stale in self.frame_dir.glob(f"{self.stem}_*.vtp{atomic.TMP_SUFFIX}"):  # a frame a kill cut short
+            stale.unlink()
         for stale in self.frame_dir.glob(f"{self.stem}_*.vtp"):
             number = stale.stem.rsplit("_", 1)[-1]
             if not number.isdigit() or int(number) >= index:
@@ -140,9 +145,7 @@ class PvdSeries:
         coll = ET.SubElement(root, "Collection")
         for t, rel in self.entries:
             ET.SubElement(coll, "DataSet", timestep=repr(t), group="", part="0", file=rel)
-        tmp = self.pvd_path.with_suffix(".pvd.tmp")
-        ET.ElementTree(root).write(tmp, xml_declaration=True, encoding="utf-8")
-        os.replace(tmp, self.pvd_path)
+        atomic.write_file(self.pvd_path, ET.tostring(root, xml_declaration=True, encoding="utf-8"))
 
 
 def read_pvd(pvd_path: str | Path) -> list[tuple[float, Path]]:
