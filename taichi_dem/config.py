@@ -223,6 +223,8 @@ class OutputSettings:
     renders: bool = True
     plots: bool = True
     preparation_frames: bool = True
+    # contacts.pvd: the touching pairs with overlap and normal force (force chains)
+    contacts: bool = False
     # wall-clock seconds between checkpoints of a soak (checkpoint.py); 0: only on
     # SIGINT and SIGTERM
     checkpoint_interval: float = field(default=300.0, metadata={"check": _check(

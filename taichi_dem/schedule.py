@@ -54,14 +54,26 @@ def steps_between(t_from: float, t_to: float, dt: float) -> int:
 class Sample:
     """The bed at one output time, taken once and shared by every operation firing
     then: soaking time, steps, dt, the snapshot (state.py), the overlapping pairs and
-    the bed's measures (guard.measure)."""
+    the bed's measures (guard.measure).
+
+    ``time`` is the simulated time the steps reached (whole steps of dt: 0.499824 s
+    where dt does not divide the interval); ``output_time`` is the trigger's time it
+    stands for (0.5 s), the one the tables and the series are indexed by (default:
+    ``time``)."""
     time: float
     step: int
     dt: float
     snapshot: dict
     contacts: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
     measures: dict = field(default_factory=dict)
+    output_time: float | None = None
+
+    def __post_init__(self):
+        if self.output_time is None:
+            self.output_time = self.time
 
     def row(self) -> dict:
-        """The table row of this sample: t, step, dt and the measures."""
-        return {"t": self.time, "step": self.step, "dt": self.dt, **self.measures}
+        """The table row of this sample: t (the output time), t_simulated, step, dt
+        and the measures."""
+        return {"t": self.output_time, "t_simulated": self.time, "step": self.step, "dt": self.dt,
+                **self.measures}

@@ -157,14 +157,16 @@ class Simulation:
             return self.dt
         return self.case.time_step() * self.case.rayleigh_time(self.time) / self.case.rayleigh_time(0.0)
 
-    def sample(self):
-        """The bed now, for the operations: snapshot, overlapping pairs, measures."""
+    def sample(self, output_time: float | None = None):
+        """The bed now, for the operations: snapshot, overlapping pairs, measures;
+        ``output_time``: the output time it stands for (default: now)."""
         from .guard import measure
         from .schedule import Sample
 
         snap = self.engine.state.snapshot()
         contacts = self.engine.contacts(snap)
-        return Sample(self.time, self.step_count, self.dt, snap, contacts, measure(snap, contacts, self.case.box))
+        return Sample(self.time, self.step_count, self.dt, snap, contacts, measure(snap, contacts, self.case.box),
+                      output_time)
 
     # ------------------------------------------------------------ the full run
     def meta(self, status: str = "running", message: str = "", frames: int = 0) -> dict:
@@ -195,7 +197,13 @@ class Simulation:
         every = Every(self.case.time.output_interval)
         ops = [StabilityCheck(every, self.case, self.engine.state.snapshot())]
         if self.case.output.vtk:
-            ops.append(FrameWriter(every, out / PVD_NAME))
+            ops.append(FrameWriter(every, out / PVD_NAME, box=self.case.box))
+        if self.case.output.contacts:
+            from .contact_forces import ContactForces
+            from .io.contact_series import CONTACTS_PVD_NAME
+            from .io.writers import ContactWriter
+
+            ops.append(ContactWriter(every, out / CONTACTS_PVD_NAME, ContactForces(self.engine.contact)))
         ops.append(DiagnosticsWriter(every, out / "diagnostics.csv"))
         ops.append(index_writer_or_none(every, out / "indices.csv", status.meta))
         ops.append(status)
@@ -334,7 +342,7 @@ class Simulation:
                 self._advance_in_interval()
                 last_checkpoint = self._checkpoint_if_due(out, last_checkpoint)
             due = [op for op in self.operations if op.trigger is None or op.trigger.fires(times[k], end)]
-            sample = self.sample()
+            sample = self.sample(times[k])
             for op in due:
                 op.write(sample)
             self.position = SoakPosition(k + 1)

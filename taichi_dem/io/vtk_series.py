@@ -5,6 +5,10 @@ nothing without cells).  Point-data arrays carry the names LIGGGHTS uses (``id``
 ``type``, ``radius``, ``v``, ``omega``, ``f``) plus ``species`` (0-based index into the
 case's species list) and ``mass``, so a LIGGGHTS user's ParaView state applies.
 
+Field data (one value per frame): ``TIME``, the simulated time the steps reached, and
+``STEP``; the ``.pvd`` lists each frame at its output time (0.5, 1.0, ...: whole steps
+of dt rarely land on it exactly, so ``TIME`` may be 0.499824).
+
 vtk's XML writer is used because it was the faster of vtk and meshio (BENCHMARKS.md,
 "Rendering"); frames are written with zlib level 1 compression.
 """
@@ -39,9 +43,10 @@ def _vtk():
     return vtk, numpy_support
 
 
-def write_frame(path: str | Path, snapshot: dict) -> None:
+def write_frame(path: str | Path, snapshot: dict, field_data: dict | None = None) -> None:
     """Write one frame.  ``snapshot`` holds ``x`` (N,3) and the arrays of POINT_ARRAYS
-    (``type`` defaults to species + 1, ``f`` to zeros)."""
+    (``type`` defaults to species + 1, ``f`` to zeros); ``field_data``: name -> number
+    (``TIME``, ``STEP``)."""
     vtk, ns = _vtk()
     x = np.ascontiguousarray(snapshot["x"], dtype=np.float64)
     n = len(x)
@@ -65,6 +70,18 @@ def write_frame(path: str | Path, snapshot: dict) -> None:
         arr = ns.numpy_to_vtk(values, deep=True)
         arr.SetName(name)
         poly.GetPointData().AddArray(arr)
+    write_poly(path, poly, field_data)
+
+
+def write_poly(path: str | Path, poly, field_data: dict | None = None) -> None:
+    """Write a vtkPolyData as a ``.vtp`` (appended, zlib level 1), with ``field_data``
+    (name -> number) as one-value field arrays; whole or not at all: a kill or a full
+    disk never leaves a part of a frame (atomic.write_file)."""
+    vtk, ns = _vtk()
+    for name, value in (field_data or {}).items():
+        arr = ns.numpy_to_vtk(np.array([value], dtype=np.float64), deep=True)
+        arr.SetName(name)
+        poly.GetFieldData().AddArray(arr)
     writer = vtk.vtkXMLPolyDataWriter()
     writer.WriteToOutputStringOn()  # encoded in memory, then written whole (atomic.write_file)
     writer.SetInputData(poly)
@@ -98,15 +115,34 @@ def read_frame(path: str | Path) -> dict:
     return out
 
 
+def read_field_data(path: str | Path) -> dict[str, float]:
+    """The one-value field arrays of a ``.vtp`` (``TIME``, ``STEP``), name -> number."""
+    vtk, ns = _vtk()
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    fd = reader.GetOutput().GetFieldData()
+    out = {}
+    for k in range(fd.GetNumberOfArrays()):
+        arr = fd.GetArray(k)
+        if arr is not None and arr.GetNumberOfTuples() == 1 and arr.GetNumberOfComponents() == 1:
+            out[arr.GetName()] = float(arr.GetValue(0))
+    return out
+
+
 class PvdSeries:
     """A ``.pvd`` collection that is rewritten after every frame, so the series on disk
-    is always complete up to the last frame written (a crash loses nothing)."""
+    is always complete up to the last frame written (a crash loses nothing).
+    ``write_file(path, data, field_data)`` writes one frame (default: spheres,
+    :func:`write_frame`)."""
 
-    def __init__(self, pvd_path: str | Path, frame_dir: str = "frames", stem: str = "particles"):
+    def __init__(self, pvd_path: str | Path, frame_dir: str = "frames", stem: str = "particles",
+                 write_file=write_frame):
         self.pvd_path = Path(pvd_path)
         self.frame_dir = self.pvd_path.parent / frame_dir
         self.frame_dir.mkdir(parents=True, exist_ok=True)
         self.stem = stem
+        self.write_file = write_file
         self.entries: list[tuple[float, str]] = []
         # A new series in an old folder: frames of an earlier series would otherwise
         # linger beside the new ones (the .pvd would not list them, ParaView users
@@ -129,13 +165,14 @@ class PvdSeries:
         self._remove_frames_from(len(self.entries))
         self._write_pvd()
 
-    def append(self, time: float, snapshot: dict) -> Path:
+    def append(self, time: float, data, field_data: dict | None = None) -> Path:
+        """Write the next frame of ``data``, listed at ``time``."""
         if self._fresh:
             self._remove_frames_from(0)
             self._fresh = False
         index = len(self.entries)
         frame = self.frame_dir / f"{self.stem}_{index:06d}.vtp"
-        write_frame(frame, snapshot)
+        self.write_file(frame, data, field_data)
         self.entries.append((float(time), frame.relative_to(self.pvd_path.parent).as_posix()))
         self._write_pvd()
         return frame

@@ -14,19 +14,57 @@ from pathlib import Path
 from .run_folder import META_NAME, CsvLog, write_json_atomic
 from .vtk_series import PvdSeries
 
-DIAGNOSTIC_COLUMNS = ["t", "step", "dt", "kinetic_energy", "contact_count", "wall_contact_count",
+DIAGNOSTIC_COLUMNS = ["t", "t_simulated", "step", "dt", "kinetic_energy", "contact_count", "wall_contact_count",
                       "max_overlap_ratio", "mean_overlap_ratio", "bed_height", "max_speed"]
 
 
-class FrameWriter:
-    """The ParaView series: one .vtp frame per output time listed in a .pvd."""
+def _frame_fields(sample) -> dict:
+    """A frame's field data: the simulated time it holds and its step."""
+    return {"TIME": sample.time, "STEP": sample.step}
 
-    def __init__(self, trigger, pvd_path: Path, stem: str = "particles", frame_dir: str = "frames"):
+
+class FrameWriter:
+    """The ParaView series: one .vtp frame per output time listed in a .pvd at its
+    output time (the simulated time in each frame's TIME); given the case's ``box``,
+    the box's walls and edges beside it (box_geometry.py, written once: walls do not
+    move)."""
+
+    def __init__(self, trigger, pvd_path: Path, stem: str = "particles", frame_dir: str = "frames", box=None):
         self.trigger = trigger
         self.series = PvdSeries(pvd_path, frame_dir=frame_dir, stem=stem)
+        if box is not None:
+            from .box_geometry import BOX_NAME, write_box
+
+            write_box(Path(pvd_path).parent / BOX_NAME, box.lower, box.upper, box.walls)
 
     def write(self, sample):
-        self.series.append(sample.time, sample.snapshot)
+        self.series.append(sample.output_time, sample.snapshot, _frame_fields(sample))
+
+    def bookmark(self):
+        return [list(e) for e in self.series.entries]
+
+    def resume(self, bookmark):
+        self.series.resume(bookmark)
+
+    def close(self):
+        pass
+
+
+class ContactWriter:
+    """contacts.pvd: the touching pairs as line cells with overlap and normal force
+    (contact_series.py), the force evaluated by ``forces`` (contact_forces.ContactForces)."""
+
+    def __init__(self, trigger, pvd_path: Path, forces):
+        from .contact_series import write_contact_frame
+
+        self.trigger = trigger
+        self.forces = forces
+        self.series = PvdSeries(pvd_path, frame_dir="contacts", stem="contacts", write_file=write_contact_frame)
+
+    def write(self, sample):
+        chains = {"x": sample.snapshot["x"], "pairs": sample.contacts,
+                  **self.forces.evaluate(sample.snapshot, sample.contacts)}
+        self.series.append(sample.output_time, chains, _frame_fields(sample))
 
     def bookmark(self):
         return [list(e) for e in self.series.entries]
@@ -59,21 +97,22 @@ class DiagnosticsWriter:
 
 
 class IndexWriter:
-    """indices.csv: the mixing and percolation indices (taichi_dem.analysis)."""
+    """indices.csv: the mixing and percolation indices (taichi_dem.analysis), at the
+    output time ``t``; velocities use the simulated time, ``t_simulated``."""
 
     def __init__(self, trigger, path: Path, meta: dict):
         from ..analysis import IndexTracker
 
         self.trigger = trigger
         self.tracker = IndexTracker.from_meta(meta)
-        self.log = CsvLog(path, columns=self.tracker.columns)
+        self.log = CsvLog(path, columns=["t", "t_simulated"] + [c for c in self.tracker.columns if c != "t"])
 
     def write(self, sample):
         s = sample.snapshot
         values = self.tracker.add(sample.time, s["x"], s["radius"], s["mass"], s["species"],
                                   contacts=sample.contacts)
         if values is not None:
-            self.log.append(values)
+            self.log.append({**values, "t": sample.output_time, "t_simulated": sample.time})
 
     def bookmark(self):
         return {"rows": self.log.rows, "reference": self.tracker.reference}
