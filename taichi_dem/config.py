@@ -229,6 +229,9 @@ class OutputSettings:
     # SIGINT and SIGTERM
     checkpoint_interval: float = field(default=300.0, metadata={"check": _check(
         lambda v: v >= 0 and math.isfinite(v), "a wall time >= 0 in s (0: checkpoints only when stopped)")})
+    # wall-clock s between progress lines in run.log (and on stderr without the bar): progress.py
+    log_interval: float = field(default=10.0, metadata={"check": _check(
+        lambda v: 0 < v <= TIME_LIMIT, "a wall time > 0 in s")})
 
 
 @dataclass(frozen=True)

@@ -149,7 +149,8 @@ def dry_mass(case, species: np.ndarray, radius: np.ndarray) -> np.ndarray:
 
 def settle(engine, case, dt: float, on_check=None) -> tuple[float, float]:
     """Step with swelling off until the kinetic energy criterion holds (module
-    docstring), checking stability at each check; ``on_check(elapsed)`` after each.
+    docstring), checking stability at each check; ``on_check(simulated, measures)`` at
+    each (the settling time since the last, the bed's guard.measure).
     Returns (simulated time taken, kinetic energy at rest)."""
     from .guard import StabilityGuard, measure
 
@@ -162,12 +163,12 @@ def settle(engine, case, dt: float, on_check=None) -> tuple[float, float]:
     while True:
         engine.advance(chunk, 0.0, dt, False)
         elapsed += chunk * dt
-        if on_check is not None:
-            on_check(chunk * dt)
         snap = engine.state.snapshot()
         ke = translational_kinetic_energy(snap)
-        guard.check(snap, measure(snap, engine.contacts(snap), case.box), f"settling time {elapsed:.6g} s",
-                    dt, case.rayleigh_time(0.0))
+        measures = measure(snap, engine.contacts(snap), case.box)
+        if on_check is not None:
+            on_check(chunk * dt, measures)
+        guard.check(snap, measures, f"settling time {elapsed:.6g} s", dt, case.rayleigh_time(0.0))
         if elapsed >= prep.min_time and ke < prep.rest_kinetic_energy_ratio * scale:
             return elapsed, ke
         if elapsed >= prep.max_time:

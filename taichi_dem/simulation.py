@@ -24,7 +24,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 import signal
-import sys
 import threading
 import time as wallclock
 from dataclasses import dataclass
@@ -76,10 +75,11 @@ class Simulation:
         self.engine.close()
 
     # ------------------------------------------------------------ preparation
-    def prepare(self, frame_writer=None) -> None:
+    def prepare(self, frame_writer=None, progress=None) -> None:
         """Make the bed: generation and settling (swelling off), or load explicit
         particles.  The soaking clock is 0 afterwards.  ``frame_writer`` (a writer)
-        gets the bed after each generation and each settling."""
+        gets the bed after each generation and each settling; ``progress``
+        (progress.RunProgress) the settling's progress."""
         from .packing import generate_group, settle
 
         case = self.case
@@ -89,12 +89,17 @@ class Simulation:
             groups = ([list(range(len(case.species)))] if case.preparation.method == "mixed"
                       else [[case.species_index(name)] for name in case.preparation.order])
             self.engine.forget_spheres()
+            if progress is not None:
+                progress.start("preparing", self.preparation_time, self._preparation_steps())
             for group in groups:
                 generate_group(self.engine, case, group, self.rng)
                 self._write_preparation_frame(frame_writer)
-                elapsed, ke = settle(self.engine, case, self.dt, self._count_preparation)
+                elapsed, ke = settle(self.engine, case, self.dt,
+                                     lambda simulated, measures: self._count_preparation(simulated, measures, progress))
                 log.info("settled in %.3f s of simulated time (kinetic energy %.3g J)", elapsed, ke)
                 self._write_preparation_frame(frame_writer)
+            if progress is not None:
+                progress.finish(self.preparation_time, self._preparation_steps())
         self.time = 0.0
         self.step_count = 0
         self.prepared = True
@@ -105,8 +110,14 @@ class Simulation:
         if frame_writer is not None:
             frame_writer.write(Sample(self.preparation_time, 0, self.dt, self.engine.state.snapshot()))
 
-    def _count_preparation(self, simulated: float) -> None:
+    def _count_preparation(self, simulated: float, measures: dict, progress=None) -> None:
         self.preparation_time += simulated
+        if progress is not None:
+            progress.measured(measures, self.preparation_time)
+            progress.advanced(self.preparation_time, self._preparation_steps())
+
+    def _preparation_steps(self) -> int:
+        return int(round(self.preparation_time / self.dt))
 
     def _load_explicit(self) -> None:
         from .packing import dry_mass
@@ -214,21 +225,23 @@ class Simulation:
         (default runs/<case name>/); ``resume``: continue the soak of that folder
         from its checkpoint instead.  Returns the folder."""
         from .io.writers import RunStatusWriter
+        from .progress import RunProgress
 
         case = self.case
         out = Path(out_dir) if out_dir else Path("runs") / case.name
         out.mkdir(parents=True, exist_ok=True)
         handler = _open_log(out / "run.log", append=resume)
         status = RunStatusWriter(None, out, self.meta())
+        reporter = RunProgress(case.time.soak, case.output.log_interval, bar=progress)
         try:
             with _signals_stop(self):
                 self._write_case(out)
                 bookmarks = self._resume_from(out) if resume else None
-                self._prepare_for_run(out)
+                self._prepare_for_run(out, reporter)
                 self.operations = self.default_operations(out, status)
                 for op, bookmark in zip(self.operations, bookmarks or ()):
                     op.resume(bookmark)
-                wall = self._soak(out, _Progress(case.time.soak, enabled=progress))
+                wall = self._soak(out, reporter)
                 log.info("soaked %.4g s in %d steps, %.2f s wall time (%.3g particle-steps/s), %d rebuilds",
                          self.time, self.step_count, wall,
                          self.step_count * case.particle_count() / max(wall, 1e-9),
@@ -252,6 +265,7 @@ class Simulation:
             log.error("run failed: %s", status.meta["message"])
             raise
         finally:
+            reporter.close()
             for op in self.operations:
                 op.close()
             log.removeHandler(handler)
@@ -314,7 +328,7 @@ class Simulation:
                  self.engine.mode)
         log.info("work: %s", estimate_work(self.case).describe())
 
-    def _prepare_for_run(self, out: Path) -> None:
+    def _prepare_for_run(self, out: Path, progress=None) -> None:
         from .io.writers import FrameWriter
 
         if self.prepared:
@@ -322,17 +336,19 @@ class Simulation:
         frames = (FrameWriter(None, out / "preparation.pvd", stem="preparation", frame_dir="preparation")
                   if self.case.output.preparation_frames else None)
         started = wallclock.perf_counter()
-        self.prepare(frames)
+        self.prepare(frames, progress)
         log.info("prepared in %.2f s wall time", wallclock.perf_counter() - started)
 
-    def _soak(self, out: Path, bar) -> float:
+    def _soak(self, out: Path, progress) -> float:
         """From output time to output time: advance the interval's steps, then hand a
-        sample to each operation that fires; returns the wall time."""
+        sample to each operation that fires; ``progress`` (progress.RunProgress) hears
+        of each launch and each sample.  Returns the wall time."""
         from .schedule import merged_times, steps_between
 
         end = self.case.time.soak
         started = last_checkpoint = wallclock.perf_counter()
         times = merged_times([op.trigger for op in self.operations if op.trigger], end)
+        progress.start("soaking", self.time, self.step_count)
         while self.position.output < len(times):
             k = self.position.output
             if k > 0 and self.position.interval_steps == 0:
@@ -340,15 +356,16 @@ class Simulation:
                 self.position = SoakPosition(k, self.time, steps_between(self.time, times[k], self.dt), 0)
             while self.position.interval_done < self.position.interval_steps:
                 self._advance_in_interval()
+                progress.advanced(self.time, self.step_count)
                 last_checkpoint = self._checkpoint_if_due(out, last_checkpoint)
             due = [op for op in self.operations if op.trigger is None or op.trigger.fires(times[k], end)]
             sample = self.sample(times[k])
             for op in due:
                 op.write(sample)
             self.position = SoakPosition(k + 1)
-            bar.update(self.time, self.step_count, wallclock.perf_counter() - started)
+            progress.measured(sample.measures, sample.time)
             last_checkpoint = self._checkpoint_if_due(out, last_checkpoint)
-        bar.close()
+        progress.finish(self.time, self.step_count)
         return wallclock.perf_counter() - started
 
     def _advance_in_interval(self) -> None:
@@ -430,28 +447,3 @@ def _open_log(path: Path, append: bool = False) -> logging.Handler:
     log.addHandler(handler)
     log.setLevel(logging.INFO)
     return handler
-
-
-class _Progress:
-    """Simulated time, steps per second and ETA on a terminal; silent otherwise."""
-
-    def __init__(self, end: float, enabled: bool | None = None):
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self.end = end
-        self._bar = None
-        if self.enabled:
-            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-            self._bar = Progress(TextColumn("soaking t = {task.fields[t]:.3f} s"), BarColumn(),
-                                 TextColumn("{task.fields[rate]:.0f} steps/s"), TimeRemainingColumn(),
-                                 transient=False)
-            self._task = self._bar.add_task("soak", total=max(end, 1e-12), t=0.0, rate=0.0)
-            self._bar.start()
-
-    def update(self, t: float, steps: int, wall: float) -> None:
-        if self._bar is not None:
-            self._bar.update(self._task, completed=t, t=t, rate=steps / max(wall, 1e-9))
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.stop()
