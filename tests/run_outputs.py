@@ -67,12 +67,14 @@ def one_error_line(err: str) -> str:
     return lines[-1]
 
 
-def assert_readable(out: Path, analyze_into: Path) -> int:
+def assert_readable(out: Path, analyze_into: Path, cut_row: str | None = None) -> int:
     """What a stopped run left in ``out`` reads back whole: run.json (if any) parses,
     every frame particles.pvd lists opens with VTK's reader and holds every sphere and
     array, each CSV table's lines are whole rows (no partial last line), and
-    ``taichi-dem analyze`` reads the folder once it lists a frame.  Returns the number
-    of frames listed."""
+    ``taichi-dem analyze`` reads the folder once it lists a frame.  ``cut_row``: the
+    table a kill cut inside the write of a row (one write(2) per row: only a kill
+    inside that system call does this); its partial last line is not read as a row.
+    Returns the number of frames listed."""
     from taichi_dem.cli import main
     from taichi_dem.io.run_folder import read_csv
     from taichi_dem.io.vtk_series import POINT_ARRAYS, read_pvd
@@ -87,6 +89,9 @@ def assert_readable(out: Path, analyze_into: Path) -> int:
         if not path.exists():
             continue
         text = path.read_text()
+        if cut_row is not None and Path(cut_row).resolve() == path.resolve():
+            assert not text.endswith("\n")
+            text = text[:text.rfind("\n") + 1]
         assert text == "" or text.endswith("\n"), f"{table} ends in a partial line: {text[-80:]!r}"
         rows = list(csv.reader(text.splitlines()))
         assert all(len(row) == len(rows[0]) for row in rows), table
