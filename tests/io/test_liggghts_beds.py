@@ -69,11 +69,22 @@ def loaded(path, **preparation):
         sim.close()
 
 
+def read(path, **preparation):
+    """The explicit particles a case with ``preparation.file = path`` holds, as arrays
+    (no engine: the case file's side only)."""
+    parts = taichi_dem.load_case(bed_case(file=str(path), **preparation)).preparation.particles
+    names = ["fine", "coarse"]
+    return {"species": np.array([names.index(p.species) for p in parts]), "x": np.array([p.x for p in parts]),
+            "v": np.array([p.v for p in parts]), "omega": np.array([p.omega for p in parts]),
+            "radius": np.array([p.radius for p in parts])}
+
+
 def assert_same_spheres(p, frame, rtol=0.0):
     order = np.argsort(frame["id"])
     for key in ("species", "x", "v", "omega", "radius"):
         np.testing.assert_allclose(p[key], frame[key][order], rtol=rtol, atol=0, err_msg=key)
-    np.testing.assert_allclose(p["mass"], frame["mass"][order], rtol=1e-12, err_msg="mass")
+    if "mass" in p:
+        np.testing.assert_allclose(p["mass"], frame["mass"][order], rtol=1e-12, err_msg="mass")
 
 
 def test_an_exported_frame_reads_back_through_preparation_file_as_the_same_spheres(run_folder, tmp_path):
@@ -107,9 +118,9 @@ def test_a_dump_frame_with_columns_in_any_order_is_read_last_by_default_or_by_ti
     box = ((0.0, 0.0, 0.0), (0.04, 0.04, 0.08))
     write_dump(tmp_path / "dump.liggghts", [{"timestep": 100, "box": box, "columns": earlier},
                                              {"timestep": 200, "box": box, "columns": columns}])
-    last = loaded(tmp_path / "dump.liggghts", types=TYPES)
+    last = read(tmp_path / "dump.liggghts", types=TYPES)
     assert_same_spheres(last, frame)
-    first = loaded(tmp_path / "dump.liggghts", types=TYPES, dump_timestep=100)
+    first = read(tmp_path / "dump.liggghts", types=TYPES, dump_timestep=100)
     np.testing.assert_array_equal(first["x"][:, 2], frame["x"][np.argsort(frame["id"]), 2] + 0.001)
     assert np.all(first["v"][:, 0] == 0)
 
@@ -119,7 +130,7 @@ def test_a_dump_without_velocities_starts_at_rest(tmp_path):
     write_dump(tmp_path / "d.dump", [{"timestep": 0, "box": box, "columns": {
         "id": np.array([2, 1]), "type": np.array([2, 1]), "x": np.array([0.01, 0.03]), "y": np.array([0.02, 0.02]),
         "z": np.array([0.01, 0.004]), "radius": np.array([0.004, 0.002])}}])
-    p = loaded(tmp_path / "d.dump", types=TYPES)
+    p = read(tmp_path / "d.dump", types=TYPES)
     np.testing.assert_array_equal(p["species"], [0, 1])  # sorted by atom id
     np.testing.assert_array_equal(p["radius"], [0.002, 0.004])
     assert np.all(p["v"] == 0) and np.all(p["omega"] == 0)
