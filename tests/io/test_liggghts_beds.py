@@ -237,13 +237,16 @@ timestep 1e-5
 fix integr all nve/sphere
 run 0
 write_data {back}
+dump frame all custom 1 {dump} id type x y z vx vy vz omegax omegay omegaz radius mass
+run 0
 """
 
 
 @pytest.mark.skipif(shutil.which("liggghts") is None, reason="the liggghts binary is not on PATH")
 def test_liggghts_reads_an_exported_bed_and_writes_back_the_same_atoms(run_folder, tmp_path):
     ours = export_frame(run_folder, out=tmp_path / "ours.data", atom_types=3)
-    (tmp_path / "in.read").write_text(READ_BACK_IN.format(data=ours, back=tmp_path / "back.data"))
+    (tmp_path / "in.read").write_text(READ_BACK_IN.format(data=ours, back=tmp_path / "back.data",
+                                                          dump=tmp_path / "dump.liggghts"))
     done = subprocess.run(["liggghts", "-in", "in.read", "-log", "none", "-nocite"], cwd=tmp_path,
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and "ERROR" not in done.stdout, done.stdout[-2000:] + done.stderr[-2000:]
@@ -254,5 +257,11 @@ def test_liggghts_reads_an_exported_bed_and_writes_back_the_same_atoms(run_folde
     for key in ("radius", "density", "x", "v", "omega"):
         np.testing.assert_allclose(getattr(b, key), getattr(a, key), rtol=1e-14, atol=1e-300, err_msg=key)
     # and LIGGGHTS' own write_data file is a bed here, the same spheres again
-    assert_same_spheres(loaded(tmp_path / "back.data", types=TYPES), RunFolder(run_folder).load_frame(-1),
-                        rtol=1e-14)
+    frame = RunFolder(run_folder).load_frame(-1)
+    assert_same_spheres(loaded(tmp_path / "back.data", types=TYPES), frame, rtol=1e-14)
+    # and so is its dump custom frame, to the 6 digits a dump prints
+    dumped = read(tmp_path / "dump.liggghts", types=TYPES)
+    order = np.argsort(frame["id"])
+    for key in ("x", "v", "omega", "radius"):
+        np.testing.assert_allclose(dumped[key], frame[key][order], rtol=1e-5, atol=1e-9, err_msg=key)
+    np.testing.assert_array_equal(dumped["species"], frame["species"][order])
