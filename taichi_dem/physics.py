@@ -62,3 +62,9 @@ def rayleigh_time(radius: float, material) -> float:
     modulus G = E / (2 (1 + nu))."""
     shear = material.youngs_modulus / (2 * (1 + material.poisson_ratio))
     return math.pi * radius * math.sqrt(material.density / shear) / (0.1631 * material.poisson_ratio + 0.8766)
+
+
+def hertz_tangent_stiffness(youngs_eff, radius_eff, overlap):
+    """dF_n / d(overlap) of the Hertz force F_n = 4/3 Y* sqrt(R*) d^(3/2): 2 Y* sqrt(R* d)
+    (N/m; LIGGGHTS' S_n).  Works on numpy arrays."""
+    return 2.0 * youngs_eff * np.sqrt(radius_eff * overlap)

@@ -60,7 +60,8 @@ def test_time_step_can_follow_the_growing_rayleigh_time(tmp_path):
     species = [{"name": "a", "material": "m", "radius": 1e-3,
                 "swelling": {"law": "exponential", "rate": 0.5, "diameter_ratio": 3.0}}]
     case = taichi_dem.load_case(explicit_case([sphere((0, 0, 0))], material=SAP, species=species, box=0.2,
-                                              time={"soak": 2.0, "output_interval": 0.5, "follow_rayleigh": True}))
+                                              time={"soak": 2.0, "output_interval": 0.5, "follow_rayleigh": True,
+                                                    "follow_limit": 1000.0}))
     sim = taichi_dem.Simulation(case)
     dt0 = sim.dt
     sim.run(tmp_path / "run", progress=False)

@@ -8,7 +8,6 @@ duplicates); otherwise the pairs are found with a k-d tree.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 
 def find_contacts(x: np.ndarray, radius: np.ndarray) -> np.ndarray:
@@ -23,6 +22,8 @@ def find_contacts(x: np.ndarray, radius: np.ndarray) -> np.ndarray:
     radius = np.asarray(radius, dtype=np.float64)
     if len(x) < 2:
         return np.zeros((0, 2), dtype=np.int64)
+    from scipy.spatial import cKDTree  # on first use: it costs start-up time a run does not need
+
     tree = cKDTree(x)
     candidates = tree.query_pairs(r=2.0 * float(radius.max()), output_type="ndarray")
     if len(candidates) == 0:

@@ -17,7 +17,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
 
 def finite(values) -> np.ndarray:
@@ -44,6 +43,14 @@ def second_half(t, values) -> np.ndarray:
         return np.zeros(0)
     middle = 0.5 * (t[ok].min() + t[ok].max())
     return finite(v[ok & (t >= middle)])
+
+
+def _stats():
+    """scipy.stats, imported on first use (it costs about a second at start-up, and a
+    run never needs it)."""
+    from scipy import stats
+
+    return stats
 
 
 @dataclass(frozen=True)
@@ -76,7 +83,7 @@ def t_test(a, b, equal_var: bool = True) -> TTest:
         same = bool(a[0] == b[0])
         return TTest(0.0 if same else math.copysign(math.inf, a[0] - b[0]),
                      1.0 if same else 0.0, dof, a.size, b.size, equal_var)
-    result = stats.ttest_ind(a, b, equal_var=equal_var)
+    result = _stats().ttest_ind(a, b, equal_var=equal_var)
     return TTest(float(result.statistic), float(result.pvalue), float(dof), a.size, b.size, equal_var)
 
 
@@ -110,7 +117,7 @@ def replicate_summary(values, confidence: float = 0.95) -> Summary:
     if n == 1:
         return Summary(mean, math.nan, math.nan, math.nan, 1)
     std = float(a.std(ddof=1))
-    half = float(stats.t.ppf(0.5 + confidence / 2.0, n - 1)) * std / math.sqrt(n)
+    half = float(_stats().t.ppf(0.5 + confidence / 2.0, n - 1)) * std / math.sqrt(n)
     return Summary(mean, std, mean - half, mean + half, n)
 
 
@@ -127,7 +134,7 @@ def one_sample_t_test(values, popmean: float = 0.0) -> TTest:
         same = bool(a[0] == popmean)
         return TTest(0.0 if same else math.copysign(math.inf, a[0] - popmean), 1.0 if same else 0.0, dof,
                      a.size, 0, True)
-    result = stats.ttest_1samp(a, popmean)
+    result = _stats().ttest_1samp(a, popmean)
     return TTest(float(result.statistic), float(result.pvalue), dof, a.size, 0, True)
 
 
@@ -148,5 +155,5 @@ def rank_correlation(x, y) -> RankCorrelation:
     ok = np.isfinite(x) & np.isfinite(y)
     if ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
         return RankCorrelation(math.nan, math.nan, int(ok.sum()))
-    result = stats.spearmanr(x[ok], y[ok])
+    result = _stats().spearmanr(x[ok], y[ok])
     return RankCorrelation(float(result.statistic), float(result.pvalue), int(ok.sum()))
