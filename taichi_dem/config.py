@@ -175,8 +175,11 @@ class TimeSettings:
     rayleigh_fraction: float = field(default=0.2, metadata={"check": _check(_fraction_open, "a fraction in (0, 1]")})
     soak: float = field(default=20.0, metadata={"check": _check(_within(0.0, TIME_LIMIT), "a soaking duration in [0, 1e9] s")})
     output_interval: float = field(default=0.5, metadata={"check": _check(_positive, "an interval > 0 in s")})
-    # Follow the growing Rayleigh time of the smallest sphere as the bed swells.
+    # Follow the growing Rayleigh time of the smallest sphere as the bed swells, no
+    # faster than follow_limit allows: "stiffness" (the bed's stiffest sphere softens
+    # more slowly than T_R grows: stiffness.py), or a factor >= 1 on the dry step.
     follow_rayleigh: bool = False
+    follow_limit: float | str = "stiffness"
     # Allow a time step above the Rayleigh time (stability studies only).
     allow_above_rayleigh: bool = False
 
@@ -558,6 +561,10 @@ def validate(case: Case) -> None:
             if sorted(prep.order) != sorted(names):
                 raise CaseError(f"preparation.order: a layered bed lists every species once, bottom to top; "
                                 f"got {list(prep.order)}, species are {names}")
+    limit = case.time.follow_limit
+    if limit != "stiffness" and (isinstance(limit, (str, bool)) or not 1.0 <= limit <= 1e3):
+        raise CaseError(f"time.follow_limit = {limit!r} is not valid: expected \"stiffness\" or a factor in [1, 1000] "
+                        "on the dry time step")
     if case.time.step != "auto":
         if isinstance(case.time.step, str) or case.time.step <= 0:
             raise CaseError(f"time.step = {case.time.step!r} is not valid: expected \"auto\" or a time step > 0 in s")

@@ -61,6 +61,7 @@ class Simulation:
         self.time = 0.0  # soaking time (s)
         self.step_count = 0  # soaking steps taken
         self.prepared = False
+        self.stiffness = None  # (soak start, latest) frequency bounds when the step follows them
         self.preparation_time = 0.0  # simulated settling time (s)
         self.rng = np.random.default_rng(self.case.seed)
         self.operations: list = []
@@ -163,10 +164,28 @@ class Simulation:
 
     def current_time_step(self) -> float:
         """dt for the coming interval: fixed, or following the smallest sphere's
-        Rayleigh time as the bed swells (time.follow_rayleigh)."""
-        if not self.case.time.follow_rayleigh:
+        Rayleigh time as the bed swells (time.follow_rayleigh), up to time.follow_limit
+        x the dry step."""
+        settings = self.case.time
+        if not settings.follow_rayleigh:
             return self.dt
-        return self.case.time_step() * self.case.rayleigh_time(self.time) / self.case.rayleigh_time(0.0)
+        growth = self.case.rayleigh_time(self.time) / self.case.rayleigh_time(0.0)
+        limit = settings.follow_limit
+        if limit == "stiffness":
+            start, now = self.stiffness or (0.0, 0.0)
+            limit = start / now if start > 0 and now > 0 else growth  # no contacts: nothing stiffer than T_R
+        return self.case.time_step() * min(growth, limit)
+
+    def _measure_stiffness(self, sample) -> None:
+        """Keep the bed's frequency bound (stiffness.py) at the soak's start and now, when
+        the step follows it."""
+        settings = self.case.time
+        if not (settings.follow_rayleigh and settings.follow_limit == "stiffness"):
+            return
+        from .stiffness import StiffnessProbe
+
+        bound = StiffnessProbe(self.case).frequency_bound(sample.snapshot, sample.contacts)
+        self.stiffness = (self.stiffness[0] if self.stiffness else bound, bound)
 
     def sample(self, output_time: float | None = None):
         """The bed now, for the operations: snapshot, overlapping pairs, measures;
@@ -278,7 +297,7 @@ class Simulation:
         return {"case": self.case.to_dict(), "arch": self.arch, "precision": self.case.execution.precision,
                 "mode": self.engine.mode, "threads": cpu_threads(), "time": self.time, "step_count": self.step_count,
                 "dt": self.dt, "preparation_time": self.preparation_time, "rng": self.rng.bit_generator.state,
-                "steps_since_sort": self.engine.steps_since_sort, "position": dataclasses.asdict(self.position),
+                "steps_since_sort": self.engine.steps_since_sort, "stiffness": self.stiffness, "position": dataclasses.asdict(self.position),
                 "operations": [type(op).__name__ for op in self.operations],
                 "bookmarks": [op.bookmark() for op in self.operations]}
 
@@ -312,6 +331,7 @@ class Simulation:
         self.preparation_time = host["preparation_time"]
         self.rng.bit_generator.state = host["rng"]
         self.engine.steps_since_sort = host["steps_since_sort"]
+        self.stiffness = tuple(host["stiffness"]) if host.get("stiffness") else None
         self.position = SoakPosition(**host["position"])
         self.prepared = True
         log.info("resumed from the checkpoint at soaking time %.6g s (step %d)", self.time, self.step_count)
@@ -362,6 +382,7 @@ class Simulation:
             sample = self.sample(times[k])
             for op in due:
                 op.write(sample)
+            self._measure_stiffness(sample)
             self.position = SoakPosition(k + 1)
             progress.measured(sample.measures, sample.time)
             last_checkpoint = self._checkpoint_if_due(out, last_checkpoint)
