@@ -190,11 +190,12 @@ def refusal(capsys, tmp_path, text, says, **preparation):
     ("ITEM: TIMESTEP\n10\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff ff\n0 0.04\n0 0.04\n0 0.08\n"
      "ITEM: ATOMS id type x y z radius\n1 1 0.01 0.01 0.01 0.002\n", {"types": TYPES},
      "preparation.file: "),
+    (DATA.replace("0.03 0.03 0.01", "0.03 0.03 0.5"), {"types": TYPES}, "in atom-id order): the sphere at z = 0.5 m"),
     ("just some words\nand more\n", {}, "is none of the bed formats"),
     ("x,y,z,species\n0.01,0.01,0.01,fine\n", {"types": TYPES}, "preparation.types is given but"),
 ], ids=["no map", "unmapped type", "unknown species", "bad key", "density", "radius below", "radius above",
         "truncated", "ragged", "not a number", "velocities of another atom", "id twice", "no atoms", "timestep of data",
-        "no such timestep", "truncated dump", "not a bed", "types for csv"])
+        "no such timestep", "truncated dump", "outside the box", "not a bed", "types for csv"])
 def test_a_bad_bed_file_is_one_line_exit_2(capsys, tmp_path, text, preparation, says):
     err = refusal(capsys, tmp_path, text, says, **preparation)
     assert err.startswith("taichi-dem run: error: preparation."), err
