@@ -30,7 +30,8 @@ def register(subparsers) -> None:
                    help="override a case entry by dotted key, e.g. --set time.soak=2 (repeatable)")
     p.add_argument("--arch", default="cpu", choices=ARCHES, help="Taichi arch (default cpu)")
     p.add_argument("--threads", type=arguments.thread_count, help="CPU threads (default: all cores)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar: progress lines on stderr instead (every output.log_interval s)")
     p.set_defaults(func=run_command)
 
 
