@@ -3,8 +3,9 @@ beds, initial and swollen, named after the case.  Regenerate with::
 
     taichi-dem gallery runs/mixed_sr2 runs/layered_sr2 --out renders/
 
-Each run gives ``<case>_initial.png``, ``<case>_swollen.png`` and
-``<case>_initial_swollen.png`` (the two side by side), framed alike, front view.
+Each run gives ``<case>_initial.png`` and ``<case>_swollen.png``, each framed on its
+own bed, and ``<case>_initial_swollen.png``, the two side by side at one scale; front
+view (snapshots.initial_and_final).
 """
 from __future__ import annotations
 
@@ -12,8 +13,7 @@ import re
 from pathlib import Path
 
 from ..errors import UserError
-from .snapshots import (SnapshotScene, check_opengl, frame_bounds, initial_index, load_snapshot,
-                        save_png, side_by_side, open_run)
+from .snapshots import initial_and_final, open_run, save_png
 
 GALLERY_SIZE = (800, 600)
 
@@ -31,21 +31,11 @@ def render_gallery(run_folders: list, out_dir, size: tuple[int, int] = GALLERY_S
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for run in runs:
-        frames = run.frames()
-        if not frames:
+        if not run.frames():
             raise UserError(f"{run.path} lists no frames: nothing to put in the gallery")
-        first, last = initial_index(frames), len(frames) - 1
-        snaps = [load_snapshot(run, first), load_snapshot(run, last)]
-        framing = frame_bounds(snaps, run.meta.get("box"))
-        scene = SnapshotScene(run.meta, size=size, view=view)
-        check_opengl(scene)
-        pictures = []
-        for snap, label in zip(snaps, ("initial", "swollen")):
-            scene.show(snap, framing=framing, label=label)
-            pictures.append(scene.capture())
-        scene.close()
+        (initial, swollen), pair = initial_and_final(run, size, view, ("initial", "swollen"))
         stem = safe_name(run.meta.get("case_name") or run.path.name)
-        written += [save_png(pictures[0], out_dir / f"{stem}_initial.png"),
-                    save_png(pictures[1], out_dir / f"{stem}_swollen.png"),
-                    save_png(side_by_side(pictures), out_dir / f"{stem}_initial_swollen.png")]
+        written += [save_png(initial, out_dir / f"{stem}_initial.png"),
+                    save_png(swollen, out_dir / f"{stem}_swollen.png"),
+                    save_png(pair, out_dir / f"{stem}_initial_swollen.png")]
     return written

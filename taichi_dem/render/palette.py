@@ -20,6 +20,13 @@ OKABE_ITO_HEX = [
     "#000000",  # black
 ]
 
+# Chart series (one colour per case or run), the same eight colours in the order that
+# keeps the first ones furthest apart: each pair of the first seven differs by at least
+# 15 CIELAB units (dE76) in normal vision and in simulated deuteranopia and protanopia
+# (tests/render/test_figures.py); the pairs of one hue family (blue and sky blue, orange
+# and vermillion) come only from the sixth series on.  Yellow, faint on white, is last.
+SERIES_ORDER = (0, 1, 7, 2, 3, 5, 4, 6)  # indices into OKABE_ITO_HEX
+
 BACKGROUND_RGB = (1.0, 1.0, 1.0)
 OUTLINE_RGB = (0.25, 0.25, 0.25)
 TEXT_RGB = (0.1, 0.1, 0.1)
@@ -34,6 +41,12 @@ def hex_to_rgb(code: str) -> tuple[float, float, float]:
 def species_hex(index: int) -> str:
     """Colour of species ``index`` as '#RRGGBB' (the palette repeats past 8 species)."""
     return OKABE_ITO_HEX[int(index) % len(OKABE_ITO_HEX)]
+
+
+def series_hex(index: int) -> str:
+    """Colour of chart series ``index`` as '#RRGGBB' (repeats past 8 series: tell
+    series apart by line style too)."""
+    return OKABE_ITO_HEX[SERIES_ORDER[int(index) % len(SERIES_ORDER)]]
 
 
 def species_rgb(index: int) -> tuple[float, float, float]:

@@ -8,7 +8,9 @@
   study's figure types); ``taichi-dem compare --plot DIR`` calls it.
 
 A missing file or column is skipped with a logged message, never an error: a run
-that stopped early still gets the charts its tables allow.
+that stopped early still gets the charts its tables allow.  Each chart is a PNG at
+200 dpi with a PDF beside it (figure_files.py); legends sit outside the axes and
+series take palette.series_hex colours.
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ import numpy as np
 
 from ..errors import UserError
 from . import palette
+from .figure_files import legend_outside, pyplot, save_figure
 
 log = logging.getLogger(__name__)
 
@@ -43,15 +46,6 @@ DIAGNOSTIC_COLUMNS = [
 CHANGE_COLUMNS = ("S", "M1", "M2")
 TIME_LABEL = "soaking time t (s)"
 LINE_STYLES = ["-", "--", "-.", ":"]
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _read_table(path: Path) -> dict | None:
@@ -94,7 +88,7 @@ def _panels(table: dict, columns: list[tuple[str, str]], source: Path) -> list[t
 
 
 def _figure_of_panels(t: np.ndarray, panels, title: str, out_path: Path, log_columns=()) -> Path:
-    plt = _pyplot()
+    plt = pyplot()
     count = len(panels)
     cols = 2 if count > 1 else 1
     rows = math.ceil(count / cols)
@@ -103,17 +97,14 @@ def _figure_of_panels(t: np.ndarray, panels, title: str, out_path: Path, log_col
     for ax in axes.flat[count:]:
         ax.set_visible(False)
     for ax, (column, label, values) in zip(axes.flat, panels):
-        ax.plot(t, values, color=palette.species_hex(0), marker="o", markersize=3, linewidth=1.5)
+        ax.plot(t, values, color=palette.series_hex(0), marker="o", markersize=3, linewidth=1.5)
         ax.set_xlabel(TIME_LABEL)
         ax.set_ylabel(label)
         if column in log_columns and np.nanmin(values) > 0:
             ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
     fig.suptitle(title)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_path, dpi=110)
-    plt.close(fig)
-    return out_path
+    return save_figure(fig, out_path)
 
 
 def plot_run(run_folder) -> list[Path]:
@@ -217,7 +208,7 @@ def plot_comparison(run_folders: list, labels: list[str] | None, out_dir) -> lis
     out_dir.mkdir(parents=True, exist_ok=True)
     tables = [_read_table(r.path / "indices.csv") for r in runs]
     groups = _replicate_groups(list(labels))
-    plt = _pyplot()
+    plt = pyplot()
     written = []
     for column, label in INDEX_COLUMNS:
         fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
@@ -227,7 +218,7 @@ def plot_comparison(run_folders: list, labels: list[str] | None, out_dir) -> lis
             if series is None:
                 continue
             t, values = series
-            style = dict(color=palette.species_hex(k), linestyle=LINE_STYLES[k % len(LINE_STYLES)])
+            style = dict(color=palette.series_hex(k), linestyle=LINE_STYLES[k % len(LINE_STYLES)])
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns
                 mean = np.nanmean(values, axis=0)
@@ -242,13 +233,11 @@ def plot_comparison(run_folders: list, labels: list[str] | None, out_dir) -> lis
             ax.set_xlabel(TIME_LABEL)
             ax.set_ylabel(label)
             ax.grid(True, alpha=0.3)
-            ax.legend(title="case")
-            path = out_dir / f"compare_{column}.png"
-            fig.savefig(path, dpi=110)
-            written.append(path)
+            legend_outside(ax, title="case")
+            written.append(save_figure(fig, out_dir / f"compare_{column}.png"))
         else:
             log.info("plot: no run has column '%s'; its comparison chart is skipped", column)
-        plt.close(fig)
+            plt.close(fig)
 
     changes = np.full((len(runs), len(CHANGE_COLUMNS)), np.nan)
     for k, table in enumerate(tables):
@@ -268,7 +257,7 @@ def plot_comparison(run_folders: list, labels: list[str] | None, out_dir) -> lis
                 means = np.nanmean(group_changes, axis=0)
                 spread = np.nanstd(group_changes, axis=0, ddof=1) if len(members) > 1 else None
             heights = np.nan_to_num(means, nan=0.0)
-            bars = ax.bar(xs, heights, width=width * 0.95, label=name, color=palette.species_hex(k),
+            bars = ax.bar(xs, heights, width=width * 0.95, label=name, color=palette.series_hex(k),
                           yerr=None if spread is None else np.nan_to_num(spread), capsize=2)
             for bar, value in zip(bars, means):
                 text = "n/a" if not np.isfinite(value) else f"{value:.1f}"
@@ -277,12 +266,9 @@ def plot_comparison(run_folders: list, labels: list[str] | None, out_dir) -> lis
         ax.set_xticks(centres, [f"{c}" for c in CHANGE_COLUMNS])
         ax.set_xlabel("index")
         ax.set_ylabel("index change X% = |X_final - X_0| / X_0 (%)")
-        ax.legend(title="case")
+        legend_outside(ax, title="case")
         ax.grid(True, axis="y", alpha=0.3)
-        path = out_dir / "compare_index_change.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
+        written.append(save_figure(fig, out_dir / "compare_index_change.png"))
     else:
         log.info("plot: no run has S, M1 or M2 values; the index-change chart is skipped")
     return written

@@ -530,31 +530,44 @@ def initial_index(frames: list[tuple[float, Path]]) -> int:
     return 0
 
 
+def initial_and_final(run, size: tuple[int, int], view: str, labels: tuple[str, str]):
+    """Pictures of a run's initial bed (first frame with t >= 0) and its last: each
+    framed on its own bed, so each fills its picture, and the pair side by side framed
+    alike, at one scale, so their heights compare.  Returns ((initial, final), pair)
+    as (H, W, 3) arrays; a run with one frame gets that frame as both."""
+    frames = run.frames()
+    first, last = initial_index(frames), len(frames) - 1
+    snaps = [load_snapshot(run, first)]
+    snaps.append(snaps[0] if last == first else load_snapshot(run, last))
+    scene = SnapshotScene(run.meta, size=size, view=view)
+    check_opengl(scene)
+    own = []
+    for snap, label in zip(snaps, labels):
+        scene.show(snap, label=label)
+        own.append(scene.capture())
+    together = frame_bounds(snaps, run.meta.get("box"))
+    alike = []
+    for snap, label in zip(snaps, labels):
+        scene.show(snap, framing=together, label=label)
+        alike.append(scene.capture())
+    scene.close()
+    return tuple(own), side_by_side(alike)
+
+
 def render_defaults(run_folder, size: tuple[int, int] = DEFAULT_SIZE, view: str = "front") -> list[Path]:
     """The pictures every run gets, in ``images/``: ``initial.png`` (first frame with
-    t >= 0), ``final.png`` (last frame) and ``initial_final.png``, the two side by
-    side framed alike.  Returns the paths written; a run with no frame yet gets none
-    (logged), a run with one frame gets that frame as both."""
+    t >= 0) and ``final.png`` (last frame), each framed on its own bed, and
+    ``initial_final.png``, the two side by side at one scale (initial_and_final).
+    Returns the paths written; a run with no frame yet gets none (logged)."""
     run = open_run(run_folder)
     frames = run.frames() if run.pvd.is_file() else []
     if not frames:
         log.warning("render: %s has no frame yet; no picture made", run.path)
         return []
-    first, last = initial_index(frames), len(frames) - 1
-    snap_first = load_snapshot(run, first)
-    snap_last = snap_first if last == first else load_snapshot(run, last)
-    framing = frame_bounds([snap_first, snap_last], run.meta.get("box"))
-    scene = SnapshotScene(run.meta, size=size, view=view)
-    check_opengl(scene)
+    (initial, final), pair = initial_and_final(run, size, view, ("initial", "final"))
     out = run.images_dir()
-    scene.show(snap_first, framing=framing, label="initial")
-    left = scene.capture()
-    scene.show(snap_last, framing=framing, label="final")
-    right = scene.capture()
-    paths = [save_png(left, out / "initial.png"), save_png(right, out / "final.png"),
-             save_png(side_by_side([left, right]), out / "initial_final.png")]
-    scene.close()
-    return paths
+    return [save_png(initial, out / "initial.png"), save_png(final, out / "final.png"),
+            save_png(pair, out / "initial_final.png")]
 
 
 def side_by_side(images: list[np.ndarray], gap: int = 8) -> np.ndarray:

@@ -11,8 +11,10 @@
 
 With several seeds a line is the mean over seeds and the band spans their minimum to
 maximum; bars show the mean with the seeds' standard deviation as error bars.  Colours
-are the Okabe-Ito palette of :mod:`taichi_dem.render.palette`; line styles also tell
-the cases apart in greyscale.  Figures are small PNGs (about 100 dpi).
+are the chart series of :mod:`taichi_dem.render.palette` (Okabe-Ito); line styles also
+tell the cases apart in greyscale.  Legends sit outside the axes (below the panels of
+``indices.png``), and each figure is a PNG at 200 dpi with a PDF beside it
+(:mod:`taichi_dem.render.figure_files`).
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..render import palette
+from ..render.figure_files import legend_below, legend_outside, pyplot, save_figure
 from .results import CaseResult, GroupResult
 
 TIME_LABEL = "soaking time t (s)"
@@ -39,19 +42,9 @@ GROUP_TITLES = {
     "kinetics": "Swelling kinetics: SR 2 mixed bed",
     "layered": "Layered beds (fines on top): size ratio",
 }
-DPI = 100
 # vbar_p = D_p / (H - H0) is 0/0 at t = 0 and noisy while the bed has barely risen; the
 # curves start at the second output row.
 VBAR_P_SKIP_ROWS = 1
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _style(group: str, k: int, case: CaseResult) -> dict:
@@ -59,9 +52,9 @@ def _style(group: str, k: int, case: CaseResult) -> dict:
     line style = system, elsewhere one of each per case."""
     if group == "scale":
         colour_index = {500: 0, 1000: 1, 3000: 2}.get(int(case.spec.parameter), k)
-        return {"color": palette.species_hex(colour_index),
+        return {"color": palette.series_hex(colour_index),
                 "linestyle": "-" if case.spec.system == "small system" else "--"}
-    return {"color": palette.species_hex(k), "linestyle": LINE_STYLES[k % len(LINE_STYLES)]}
+    return {"color": palette.series_hex(k), "linestyle": LINE_STYLES[k % len(LINE_STYLES)]}
 
 
 def _draw_series(ax, group: str, cases: list[CaseResult], column: str, skip_rows: int = 0) -> None:
@@ -85,16 +78,9 @@ def _draw_series(ax, group: str, cases: list[CaseResult], column: str, skip_rows
     ax.grid(True, alpha=0.3)
 
 
-def _save(fig, path: Path, plt) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
-
-
 def plot_index(result: GroupResult, column: str, out: Path, skip_rows: int = 0, note: str = "") -> Path:
     """One index against time; ``note`` (e.g. the p-values) goes in a panel below."""
-    plt = _pyplot()
+    plt = pyplot()
     if note:
         rows = note.count("\n") + 1
         fig, (ax, text_ax) = plt.subplots(2, 1, figsize=(6.4, 4.0 + 0.16 * rows), constrained_layout=True,
@@ -107,23 +93,23 @@ def plot_index(result: GroupResult, column: str, out: Path, skip_rows: int = 0, 
     _draw_series(ax, result.group, result.cases, column, skip_rows)
     if column == "vbar_p":
         ax.axhline(0.0, color="0.3", linewidth=0.8)
-    ax.legend(fontsize=7, loc="best")
+    legend_outside(ax, fontsize=7)
     ax.set_title(GROUP_TITLES.get(result.group, result.group), fontsize=9)
-    return _save(fig, out, plt)
+    return save_figure(fig, out)
 
 
 def plot_indices(result: GroupResult, out: Path) -> Path:
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.6), constrained_layout=True)
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(11.0, 4.0), constrained_layout=True)
     for ax, column in zip(axes, ("S", "M1", "M2")):
         _draw_series(ax, result.group, result.cases, column)
-    axes[0].legend(fontsize=7, loc="best")
+    legend_below(fig, axes[0], fontsize=7)
     fig.suptitle(GROUP_TITLES.get(result.group, result.group), fontsize=10)
-    return _save(fig, out, plt)
+    return save_figure(fig, out)
 
 
 def plot_index_change(result: GroupResult, out: Path) -> Path:
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.0), constrained_layout=True)
     columns = ("S", "M1", "M2")
     n = len(result.cases)
@@ -133,7 +119,7 @@ def plot_index_change(result: GroupResult, out: Path) -> Path:
         means = np.array([case.mean(f"{c}_change_pct") for c in columns])
         stds = np.array([case.std(f"{c}_change_pct") for c in columns]) if len(case.seeds) > 1 else None
         xs = centres - 0.4 + width * (k + 0.5)
-        bars = ax.bar(xs, np.nan_to_num(means), width=width * 0.92, color=palette.species_hex(k),
+        bars = ax.bar(xs, np.nan_to_num(means), width=width * 0.92, color=palette.series_hex(k),
                       yerr=None if stds is None else np.nan_to_num(stds), capsize=2, label=case.spec.label)
         for bar, value in zip(bars, means):
             ax.annotate("n/a" if not math.isfinite(value) else f"{value:.0f}",
@@ -142,9 +128,9 @@ def plot_index_change(result: GroupResult, out: Path) -> Path:
     ax.set_xticks(centres, list(columns))
     ax.set_ylabel("index change X% = |X_final - X_0| / X_0 (%)")
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=7)
+    legend_outside(ax, fontsize=7)
     ax.set_title(GROUP_TITLES.get(result.group, result.group), fontsize=9)
-    return _save(fig, out, plt)
+    return save_figure(fig, out)
 
 
 def p_value_note(result: GroupResult) -> str:

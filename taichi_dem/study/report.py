@@ -399,7 +399,10 @@ def findings_table(items: list[Finding]) -> str:
 
 # ---------------------------------------------------------------- document
 def copy_figures(figures: dict[str, list[Path]], renders_dir: Path) -> dict[str, list[Path]]:
-    """Copy each group's figures to ``renders_dir/<group>_<name>.png``."""
+    """Copy each group's figures to ``renders_dir/<group>_<name>.png``, each with its
+    vector copy (``.pdf``, figure_files.py) beside it."""
+    from ..render.figure_files import VECTOR_SUFFIX
+
     renders_dir.mkdir(parents=True, exist_ok=True)
     copied = {}
     for group, paths in figures.items():
@@ -407,6 +410,8 @@ def copy_figures(figures: dict[str, list[Path]], renders_dir: Path) -> dict[str,
         for p in paths:
             target = renders_dir / f"{group}_{p.name}"
             shutil.copyfile(p, target)
+            if p.with_suffix(VECTOR_SUFFIX).is_file():
+                shutil.copyfile(p.with_suffix(VECTOR_SUFFIX), target.with_suffix(VECTOR_SUFFIX))
             if target.stat().st_size > MAX_FIGURE_BYTES:
                 _shrink_png(target)
             copied[group].append(target)
@@ -417,8 +422,9 @@ def _shrink_png(path: Path) -> None:
     from PIL import Image
 
     with Image.open(path) as im:
+        dpi = im.info.get("dpi")
         im = im.convert("P", palette=Image.ADAPTIVE, colors=128)
-        im.save(path, optimize=True)
+    im.save(path, optimize=True, **({"dpi": dpi} if dpi else {}))  # a print size survives the shrink
 
 
 def group_wall_times(timings: dict, result: GroupResult) -> tuple[float, int]:

@@ -86,11 +86,12 @@ def test_nothing_clipped_and_border_is_background(two_sphere_run, tmp_path):
             assert_species_colour(image[int(row), int(col + 0.45 * radius)], species)
 
 
-def test_defaults_frame_alike_and_show_growth(two_sphere_run):
+def test_defaults_pair_is_at_one_scale_and_shows_growth(two_sphere_run):
     paths = snapshots.render_defaults(two_sphere_run, size=SIZE)
     assert [p.name for p in paths] == ["initial.png", "final.png", "initial_final.png"]
-    initial, final, pair = (load(p) for p in paths)
+    pair = load(paths[2])
     assert pair.shape == (SIZE[1], 2 * SIZE[0] + 8, 3)
+    left, right = pair[:, :SIZE[0]], pair[:, -SIZE[0]:]
     run = RunFolder(two_sphere_run)
     # initial = first frame with t >= 0 (frame 1, not the preparation frame 0)
     snaps = [run.load_frame(1), run.load_frame(2)]
@@ -98,10 +99,43 @@ def test_defaults_frame_alike_and_show_growth(two_sphere_run):
     for centre, radius in zip(camera.world_to_pixel(CENTRES), RADII * camera.pixels_per_metre):
         # 1.1 r0: outside the initial sphere, inside the final one (grown 20 %).
         for col, row in ring(centre, radius, 1.1):
-            assert (initial[row, col] == WHITE).all()
-            assert np.abs(final[row, col] - WHITE).max() > 60
-    np.testing.assert_array_equal(pair[:, :SIZE[0]], initial)
-    np.testing.assert_array_equal(pair[:, -SIZE[0]:], final)
+            assert (left[row, col] == WHITE).all()
+            assert np.abs(right[row, col] - WHITE).max() > 60
+
+
+def bed_rows(image) -> tuple[int, int]:
+    """First and last picture rows holding a species colour (the spheres), left of the
+    legend (which starts at 70 % of the width)."""
+    image = image[:, :int(0.68 * image.shape[1])]
+    rows = set()
+    for species in (0, 1):
+        colour = np.array(palette.species_rgb(species)) * 255
+        cosine = image @ colour / (np.linalg.norm(image, axis=2) * np.linalg.norm(colour) + 1e-9)
+        brightness = np.linalg.norm(image, axis=2) / np.linalg.norm(colour)
+        rows |= set(np.nonzero(((cosine > 0.99) & (brightness > 0.5) & (brightness < 1.2)).sum(axis=1) > 3)[0])
+    return min(rows), max(rows)
+
+
+def test_initial_and_final_are_each_framed_on_their_own_bed(tmp_path):
+    # A settled bed a fifth of the swollen one's height, in a column five times as tall
+    # as the swollen bed (the study's beds): the initial picture is framed on its bed.
+    box = ((0, 0, 0), (0.1, 0.1, 1.0))
+    settled = random_bed(150, box=box, height=0.04, seed=1)
+    swollen = random_bed(150, box=box, height=0.2, seed=2)
+    run = write_run_folder(tmp_path / "beds", [(0.0, settled), (20.0, swollen)], box=box, indices=False)
+    initial, final, pair = (load(p) for p in snapshots.render_defaults(run, size=SIZE))
+    heights = {}
+    for name, image in (("initial", initial), ("final", final), ("pair initial", pair[:, :SIZE[0]]),
+                        ("pair final", pair[:, -SIZE[0]:])):
+        top, bottom = bed_rows(image)
+        heights[name] = bottom - top
+    # On its own each bed fills most of its picture's height ...
+    assert heights["initial"] > 0.5 * SIZE[1] and heights["final"] > 0.5 * SIZE[1]
+    # ... the two frames differ (the settled bed is drawn larger alone than in the pair) ...
+    assert heights["initial"] > 2.5 * heights["pair initial"]
+    # ... and in the pair, at one scale, the beds' heights keep their true ratio.
+    top = lambda snap: float((snap["x"][:, 2] + snap["radius"]).max())
+    assert heights["pair initial"] / heights["pair final"] == pytest.approx(top(settled) / top(swollen), rel=0.1)
 
 
 def test_defaults_single_frame_and_no_frame(tmp_path):

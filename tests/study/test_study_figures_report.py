@@ -44,7 +44,7 @@ def test_mixed_group_figures_and_verdicts(tmp_path):
     result = GroupResult("size_ratio_mixed", cases, group_comparisons("size_ratio_mixed", cases))
     paths = group_figures(result, tmp_path / "fig")
     assert sorted(p.name for p in paths) == ["S.png", "index_change.png", "indices.png", "vbar_p.png"]
-    assert all(p.stat().st_size < 200_000 for p in paths)
+    assert all(p.stat().st_size < 500_000 for p in paths)  # 200 dpi: 2200 x 800 px for the widest
     verdicts = {f.claim: f.verdict for f in findings(result)}
     assert verdicts["Mixed beds segregate as they swell: S rises"] == "agrees"
     assert verdicts["vbar_p < 0 (fines sink relative to coarse)"] == "agrees"
