@@ -6,9 +6,12 @@ Checks, each with what failed, when, the likely cause and the fix:
 - an overlap above ``MAX_OVERLAP_RATIO`` times the smaller radius of the pair.  These
   spheres are very soft: in LIGGGHTS runs of the SR 2 bed the largest overlaps come
   close to the radius itself with no instability, so the bound sits above that;
-- kinetic energy above ``ENERGY_GROWTH`` times the energy the bed could gain honestly
-  (its kinetic energy when the guard started plus the work gravity could do if every
-  sphere fell the box height).
+- kinetic energy above ``ENERGY_GROWTH`` times the energy the bed could gain honestly:
+  its kinetic energy when the guard started, plus the work gravity could do if every
+  sphere fell the box height, plus the elastic energy its contacts can hold within the
+  overlap limit (:func:`elastic_capacity`, at the radii of the moment).  The last term
+  gives the check its scale where gravity is off: a bed at rest with g = 0 has no
+  other.
 The guard exists for runaways, not to police a dense soft bed.
 """
 from __future__ import annotations
@@ -64,6 +67,20 @@ def measure(snapshot: dict, contacts: np.ndarray, box) -> dict:
     }
 
 
+def elastic_capacity(snapshot: dict, case) -> float:
+    """The elastic energy (J) the bed's contacts can hold before the overlap check fails:
+    each sphere in one Hertz contact with a sphere like itself at an overlap of
+    ``MAX_OVERLAP_RATIO`` times its radius, E = 8/15 Y* sqrt(R*) d^(5/2) (the work of the
+    Hertz force 4/3 Y* sqrt(R*) d^(3/2), contact/normal.py), with Y* = Y / (2 (1 - nu^2)),
+    R* = r / 2, d = MAX_OVERLAP_RATIO r."""
+    materials = [case.materials[s.material] for s in case.species]
+    youngs = np.array([m.youngs_modulus for m in materials])[snapshot["species"]]
+    poisson = np.array([m.poisson_ratio for m in materials])[snapshot["species"]]
+    r = snapshot["radius"]
+    effective_modulus = youngs / (2.0 * (1.0 - poisson ** 2))
+    return float(np.sum(8.0 / 15.0 * effective_modulus * np.sqrt(r / 2.0) * (MAX_OVERLAP_RATIO * r) ** 2.5))
+
+
 class StabilityGuard:
     """Checks a snapshot; raises StabilityError naming what failed and the fix."""
 
@@ -114,11 +131,12 @@ class StabilityGuard:
         if measures["max_overlap_ratio"] > MAX_OVERLAP_RATIO:
             raise StabilityError(f"{when}: an overlap reached {measures['max_overlap_ratio']:.2f}x the smaller radius "
                                  f"of its pair (limit {MAX_OVERLAP_RATIO}); {self.advice(dt, rayleigh_time)}")
-        limit = ENERGY_GROWTH * max(self.energy_budget, self.energy_floor)
+        limit = ENERGY_GROWTH * max(self.energy_budget + elastic_capacity(snapshot, self.case), self.energy_floor)
         if measures["kinetic_energy"] > limit:
             raise StabilityError(f"{when}: kinetic energy {measures['kinetic_energy']:.3g} J exceeds {ENERGY_GROWTH:g}x "
-                                 f"what the bed can gain from gravity and its start ({limit:.3g} J): energy is growing "
-                                 f"without bound; {self.advice(dt, rayleigh_time)}")
+                                 f"what the bed can gain from gravity, its start and the elastic energy its contacts "
+                                 f"can hold ({limit:.3g} J): energy is growing without bound; "
+                                 f"{self.advice(dt, rayleigh_time)}")
 
 
 class StabilityCheck:

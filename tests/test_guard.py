@@ -75,3 +75,69 @@ def test_a_sphere_through_a_wall_stops_the_launch_the_step_it_happens(mode):
         sim.step(5000)
     assert sim.engine.stepper.steps_done[None] <= 2  # not the 5000 steps of the launch
     sim.close()
+
+
+# ---------------------------------------------------------------- without gravity
+def lattice_case(step=None, rate=3.0):
+    """64 SAP spheres touching in a 4 x 4 x 4 lattice at rest, g = 0, in a closed box
+    twice their extent, swelling fast (k = 3 /s to a diameter ratio 1.5): they push
+    each other apart and fly about the box."""
+    r = 2e-3
+    spheres = [sphere((-3 * r + 2 * r * i, -3 * r + 2 * r * j, -3 * r + 2 * r * k))
+               for i in range(4) for j in range(4) for k in range(4)]
+    species = [{"name": "a", "material": "m", "radius": r,
+                "swelling": {"law": "exponential", "rate": rate, "diameter_ratio": 1.5}}]
+    time = {"soak": 0.3, "output_interval": 0.05}
+    if step is not None:
+        time.update(step=step, allow_above_rayleigh=True)
+    return taichi_dem.load_case(explicit_case(spheres, material=SAP, species=species, box=0.02, gravity=(0, 0, 0),
+                                              walls=["x-", "x+", "y-", "y+", "z-", "z+"], time=time))
+
+
+def test_the_elastic_capacity_is_the_work_of_the_hertz_force_at_the_overlap_limit():
+    """8/15 Y* sqrt(R*) d^(5/2) per sphere equals the integral of 4/3 Y* sqrt(R*) x^(3/2)
+    from 0 to d = MAX_OVERLAP_RATIO r, for R* = r / 2, Y* = Y / (2 (1 - nu^2))."""
+    import numpy as np
+
+    from taichi_dem.guard import MAX_OVERLAP_RATIO, elastic_capacity
+
+    case = lattice_case()
+    r = np.array([2e-3, 3e-3])
+    y_eff = SAP["youngs_modulus"] / (2 * (1 - SAP["poisson_ratio"] ** 2))
+    work = 0.0
+    for radius in r:
+        x = np.linspace(0.0, MAX_OVERLAP_RATIO * radius, 200001)
+        force = 4.0 / 3.0 * y_eff * np.sqrt(radius / 2) * x ** 1.5
+        work += float(np.sum((force[1:] + force[:-1]) / 2 * np.diff(x)))
+    assert elastic_capacity({"radius": r, "species": np.array([0, 0])}, case) == pytest.approx(work, rel=1e-6)
+
+
+def test_a_bed_at_rest_without_gravity_swells_to_the_end(tmp_path):
+    """With g = 0 the energy budget once had no scale (10 x 1e-12 J) and this bed was
+    stopped as "energy growing without bound" at its first output: its kinetic energy
+    from swelling (about 2e-6 J) is far above that, and far below the elastic energy its
+    contacts can hold (2e-4 J)."""
+    from taichi_dem.guard import ENERGY_GROWTH
+    from taichi_dem.io.run_folder import read_csv
+
+    sim = taichi_dem.Simulation(lattice_case())
+    out = sim.run(tmp_path / "run", progress=False)
+    sim.close()
+    assert json.loads((out / "run.json").read_text())["status"] == "complete"
+    kinetic = read_csv(out / "diagnostics.csv")["kinetic_energy"]
+    assert kinetic.max() > 1e3 * ENERGY_GROWTH * 1e-12  # what the scale-less budget stopped
+
+
+def test_a_blow_up_without_gravity_is_still_caught_by_the_energy_check(tmp_path):
+    """Two spheres meeting head-on at 0.5 m/s, g = 0, no walls, at dt = 2 Rayleigh
+    times: the impact multiplies their kinetic energy about 3000-fold and they fly
+    apart, no longer touching; only the energy check can see it."""
+    tr = rayleigh_time(2e-3, Material(**SAP))
+    case = explicit_case([sphere((-0.0021, 0, 0), v=(0.5, 0, 0)), sphere((0.0021, 0, 0), v=(-0.5, 0, 0))],
+                         material=SAP, gravity=(0, 0, 0),
+                         time={"soak": 0.5, "output_interval": 0.05, "step": 2 * tr, "allow_above_rayleigh": True})
+    sim = taichi_dem.Simulation(taichi_dem.load_case(case))
+    with pytest.raises(taichi_dem.StabilityError, match="energy is growing without bound"):
+        sim.run(tmp_path / "run", progress=False)
+    sim.close()
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["status"] == "failed"
