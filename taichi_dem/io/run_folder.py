@@ -4,7 +4,9 @@ Layout (see docs/run-folder.md)::
 
     run.json          metadata: case name, box, species, analysis settings, status
     case.toml         the resolved case (every default filled in)
-    particles.pvd     ParaView series -> frames/particles_NNNNNN.vtp
+    particles.pvd     ParaView series -> frames/particles_NNNNNN.vtp, at the output times
+    box.vtp           the box's walls and edges (box_geometry.py)
+    contacts.pvd      force chains -> contacts/contacts_NNNNNN.vtp (output.contacts only)
     diagnostics.csv   t, step, kinetic energy, contacts, overlaps, bed height, dt
     indices.csv       mixing and percolation indices at every output time
     run.log           the log
