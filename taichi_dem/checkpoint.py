@@ -3,7 +3,12 @@
 A checkpoint (``checkpoint.npz`` in the run folder) holds
 - the device state: each owner's checkpoint fields (the particles, the walls' springs
   and lists, the neighbour lists with their springs and build records, the grid's
-  skin bookkeeping), read back bit for bit;
+  skin bookkeeping), read back bit for bit.  The neighbour lists are stored as their
+  listed entries only (:data:`LISTS`: sphere i's first ``neighbour_count[i]`` entries,
+  row after row), not at their full capacity: nothing reads an entry past a list's
+  count, so restoring the rest as zeros changes no step, and a run may continue with
+  another ``contact.neighbour_capacity`` (:data:`RESUMABLE_CHANGES`: the one to raise
+  when a bed outgrows its lists) as long as every list fits;
 - the host state as JSON: the soaking clock (time, steps, dt, where inside the current
   output interval), the random generator, the sorting clock, the preparation time, the
   case, the arch, precision, mode and thread count, and each operation's bookmark (how
@@ -30,7 +35,14 @@ from .errors import UserError
 
 CHECKPOINT_NAME = "checkpoint.npz"
 HOST_KEY = "__host__"
-FORMAT = 1
+FORMAT = 2  # 1 stored the neighbour lists at full capacity
+# The (sphere, capacity) fields stored as listed entries (under NAME + LISTED), and the
+# count that lists them.
+LISTS = ("grid.neighbours", "grid.springs")
+LIST_COUNT = "grid.neighbour_count"
+LISTED = ":listed"
+# Case keys a resumed run may change: they size buffers, not the physics.
+RESUMABLE_CHANGES = ("contact.neighbour_capacity",)
 
 
 def device_fields(engine) -> dict:
@@ -47,6 +59,9 @@ def write(folder: Path, engine, host: dict) -> Path:
     path = Path(folder) / CHECKPOINT_NAME
     tmp = path.with_name(path.name + ".tmp")
     arrays = {name: field.to_numpy() for name, field in device_fields(engine).items()}
+    listed = _listed(arrays[LIST_COUNT], arrays[LISTS[0]].shape[1])
+    for name in LISTS:
+        arrays[name + LISTED] = arrays.pop(name)[listed]
     arrays[HOST_KEY] = np.frombuffer(json.dumps({"format": FORMAT, **host}, default=_plain).encode(), dtype=np.uint8)
     try:
         with open(tmp, "wb") as fh:
@@ -72,7 +87,7 @@ def read(folder: Path) -> tuple[dict, dict]:
         host = json.loads(bytes(arrays.pop(HOST_KEY)).decode())
     except (OSError, ValueError, KeyError) as exc:
         raise UserError(f"{path} cannot be read ({exc}); run the case again with --overwrite") from None
-    if host.get("format") != FORMAT:
+    if host.get("format") not in (1, FORMAT):
         raise UserError(f"{path} is of checkpoint format {host.get('format')}, not {FORMAT}; run the case again "
                         "with --overwrite")
     return arrays, host
@@ -81,6 +96,18 @@ def read(folder: Path) -> tuple[dict, dict]:
 def restore(engine, arrays: dict) -> None:
     """Load the device state of a checkpoint into an engine built for the same case."""
     fields = device_fields(engine)
+    arrays = dict(arrays)
+    if any(name + LISTED in arrays for name in LISTS):
+        counts = arrays.get(LIST_COUNT)
+        capacity = fields[LISTS[0]].shape[1]
+        if counts is None or counts.max(initial=0) > capacity:
+            needed = 0 if counts is None else int(counts.max())
+            raise UserError(f"a neighbour list in the checkpoint holds {needed} entries, more than this run's "
+                            f"contact.neighbour_capacity of {capacity}; resume with --set "
+                            f"contact.neighbour_capacity={int(needed * 1.5) + 1} or more")
+        for name in LISTS:
+            if name + LISTED in arrays:
+                arrays[name] = _expand(arrays.pop(name + LISTED), counts, fields[name])
     missing = sorted(set(fields) ^ set(arrays))
     if missing:
         raise UserError(f"the checkpoint does not fit this engine (fields {', '.join(missing)}); run the case "
@@ -94,13 +121,32 @@ def restore(engine, arrays: dict) -> None:
 
 
 def differing_keys(a, b, prefix: str = "") -> list[str]:
-    """Dotted keys whose values differ between two plain-data cases."""
+    """Dotted keys whose values differ between two plain-data cases, but for those a
+    resumed run may change (RESUMABLE_CHANGES)."""
     if isinstance(a, dict) and isinstance(b, dict):
         out = []
         for key in sorted(set(a) | set(b)):
             out += differing_keys(a.get(key), b.get(key), f"{prefix}{key}.")
         return out
-    return [] if a == b else [prefix.rstrip(".")]
+    key = prefix.rstrip(".")
+    return [] if a == b or key in RESUMABLE_CHANGES else [key]
+
+
+def _listed(counts: np.ndarray, capacity: int) -> np.ndarray:
+    """Mask (sphere, capacity) of the listed entries: sphere i's first counts[i]."""
+    return np.arange(capacity)[None, :] < counts[:, None]
+
+
+def _expand(values: np.ndarray, counts: np.ndarray, field) -> np.ndarray:
+    """A list field at full capacity from its listed entries, the entries past each
+    count zero."""
+    shape = tuple(field.shape) + values.shape[1:]
+    if values.shape[0] != counts.sum():
+        raise UserError(f"the checkpoint's lists ({values.shape}) do not match their counts ({int(counts.sum())} "
+                        "entries); run the case again with --overwrite")
+    full = np.zeros(shape, dtype=values.dtype)
+    full[_listed(counts, shape[1])] = values
+    return full
 
 
 def _plain(value):

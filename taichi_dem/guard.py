@@ -12,12 +12,16 @@ Checks, each with what failed, when, the likely cause and the fix:
   overlap limit (:func:`elastic_capacity`, at the radii of the moment).  The last term
   gives the check its scale where gravity is off: a bed at rest with g = 0 has no
   other.
-The guard exists for runaways, not to police a dense soft bed.
+The guard exists for runaways, not to police a dense soft bed.  Where an overlap or
+the energy fails in a closed box (with a top wall) whose spheres' volume has outgrown
+what the box holds, the message says the bed fills its box rather than blame the time
+step (:meth:`StabilityGuard.crowding`).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from .config import RANDOM_CLOSE_PACKING
 from .errors import StabilityError
 from .analysis.percolation import bed_height
 from .packing import kinetic_energy
@@ -111,6 +115,19 @@ class StabilityGuard:
                 "likely cause: spheres created overlapping (explicit particles) or a load the contact stiffness "
                 "cannot carry; check the initial positions and materials, or lower time.rayleigh_fraction")
 
+    def crowding(self, snapshot: dict) -> str:
+        """Why the bed fails where it has swollen to fill a closed box (its spheres'
+        volume above random close packing of the box, under a top wall), else ""."""
+        if "z+" not in self.box.walls:
+            return ""
+        fraction = float(np.sum(4.0 / 3.0 * np.pi * snapshot["radius"] ** 3)) / float(np.prod(self.box.size))
+        if fraction <= RANDOM_CLOSE_PACKING:
+            return ""
+        return (f"the bed has filled its box: its spheres' volume is {fraction:.2f} of the box's (spheres pack to "
+                f"about {RANDOM_CLOSE_PACKING} without overlapping) and swelling presses them against the walls; give "
+                "the bed room (a taller box, or no top wall: box.walls without \"z+\") or end the soak earlier "
+                "(time.soak)")
+
     def check(self, snapshot: dict, measures: dict, when: str, dt: float, rayleigh_time: float) -> None:
         """Raise StabilityError on the first check that fails; ``when`` names the
         moment in the message (e.g. "soaking time 0.5 s, step 1230")."""
@@ -130,13 +147,14 @@ class StabilityGuard:
                                  f"{self.advice(dt, rayleigh_time)}")
         if measures["max_overlap_ratio"] > MAX_OVERLAP_RATIO:
             raise StabilityError(f"{when}: an overlap reached {measures['max_overlap_ratio']:.2f}x the smaller radius "
-                                 f"of its pair (limit {MAX_OVERLAP_RATIO}); {self.advice(dt, rayleigh_time)}")
+                                 f"of its pair (limit {MAX_OVERLAP_RATIO}); "
+                                 f"{self.crowding(snapshot) or self.advice(dt, rayleigh_time)}")
         limit = ENERGY_GROWTH * max(self.energy_budget + elastic_capacity(snapshot, self.case), self.energy_floor)
         if measures["kinetic_energy"] > limit:
             raise StabilityError(f"{when}: kinetic energy {measures['kinetic_energy']:.3g} J exceeds {ENERGY_GROWTH:g}x "
                                  f"what the bed can gain from gravity, its start and the elastic energy its contacts "
                                  f"can hold ({limit:.3g} J): energy is growing without bound; "
-                                 f"{self.advice(dt, rayleigh_time)}")
+                                 f"{self.crowding(snapshot) or self.advice(dt, rayleigh_time)}")
 
 
 class StabilityCheck:

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import Case, load_case
-from .errors import Interrupted, UserError, describe_os_error
+from .errors import CapacityError, Interrupted, UserError, describe_os_error
 from .runtime import cpu_threads, ensure_taichi
 
 log = logging.getLogger("taichi_dem")
@@ -270,6 +270,14 @@ class Simulation:
             _mark(status, "interrupted", message=str(exc), signal=signal.Signals(exc.signal_number).name)
             log.error("run interrupted: %s", exc)
             raise
+        except CapacityError as exc:  # the bed outgrew its lists: a larger capacity continues it
+            message = str(exc)
+            if self.operations and (out / "checkpoint.npz").is_file():
+                message += (f"; with that setting the run continues from its checkpoint: taichi-dem run CASE "
+                            f"--out {out} --resume")
+            _mark(status, "failed", message=message)
+            log.error("run failed: %s", message)
+            raise CapacityError(message) from None
         except OSError as exc:  # a disk fault (full, read-only): one line naming the file
             if exc.filename is None:
                 raise

@@ -67,14 +67,14 @@ def one_error_line(err: str) -> str:
     return lines[-1]
 
 
-def assert_readable(out: Path, analyze_into: Path, cut_row: str | None = None) -> int:
+def assert_readable(out: Path, analyze_into: Path, cut_row: str | None = None, spheres: int = SPHERES) -> int:
     """What a stopped run left in ``out`` reads back whole: run.json (if any) parses,
     every frame particles.pvd lists opens with VTK's reader and holds every sphere and
     array, each CSV table's lines are whole rows (no partial last line), and
     ``taichi-dem analyze`` reads the folder once it lists a frame.  ``cut_row``: the
     table a kill cut inside the write of a row (one write(2) per row: only a kill
     inside that system call does this); its partial last line is not read as a row.
-    Returns the number of frames listed."""
+    ``spheres``: how many each frame holds.  Returns the number of frames listed."""
     from taichi_dem.cli import main
     from taichi_dem.io.run_folder import read_csv
     from taichi_dem.io.vtk_series import POINT_ARRAYS, read_pvd
@@ -83,7 +83,7 @@ def assert_readable(out: Path, analyze_into: Path, cut_row: str | None = None) -
         assert isinstance(json.loads((out / "run.json").read_text()), dict)
     frames = read_pvd(out / "particles.pvd") if (out / "particles.pvd").exists() else []
     for _, frame in frames:
-        assert_whole_frame(frame, POINT_ARRAYS)
+        assert_whole_frame(frame, POINT_ARRAYS, spheres)
     for table in TABLES:
         path = out / table
         if not path.exists():
@@ -103,7 +103,7 @@ def assert_readable(out: Path, analyze_into: Path, cut_row: str | None = None) -
     return len(frames)
 
 
-def assert_whole_frame(path: Path, arrays) -> None:
+def assert_whole_frame(path: Path, arrays, spheres: int = SPHERES) -> None:
     """``path`` is whole (it ends with its closing tag, which VTK's reader does not
     need) and VTK's XML reader opens it without an error and finds every sphere."""
     import vtk
@@ -118,10 +118,10 @@ def assert_whole_frame(path: Path, arrays) -> None:
     reader.Update()
     assert not errors.messages, (path, errors.messages)
     poly = reader.GetOutput()
-    assert poly.GetNumberOfPoints() == SPHERES, path
+    assert poly.GetNumberOfPoints() == spheres, path
     data = poly.GetPointData()
     for name in arrays:
-        assert data.GetArray(name) is not None and data.GetArray(name).GetNumberOfTuples() == SPHERES, (path, name)
+        assert data.GetArray(name) is not None and data.GetArray(name).GetNumberOfTuples() == spheres, (path, name)
 
 
 class _ErrorObserver:
