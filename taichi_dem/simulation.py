@@ -62,6 +62,7 @@ class Simulation:
         self.step_count = 0  # soaking steps taken
         self.prepared = False
         self.stiffness = None  # (soak start, latest) frequency bounds when the step follows them
+        self.output_wall = 0.0  # wall time (s) spent sampling the bed and writing outputs in the soak
         self.preparation_time = 0.0  # simulated settling time (s)
         self.rng = np.random.default_rng(self.case.seed)
         self.operations: list = []
@@ -261,8 +262,8 @@ class Simulation:
                 for op, bookmark in zip(self.operations, bookmarks or ()):
                     op.resume(bookmark)
                 wall = self._soak(out, reporter)
-                log.info("soaked %.4g s in %d steps, %.2f s wall time (%.3g particle-steps/s), %d rebuilds",
-                         self.time, self.step_count, wall,
+                log.info("soaked %.4g s in %d steps, %.2f s wall time (%.2f s of it sampling and writing outputs; "
+                         "%.3g particle-steps/s), %d rebuilds", self.time, self.step_count, wall, self.output_wall,
                          self.step_count * case.particle_count() / max(wall, 1e-9),
                          int(self.engine.grid.rebuild_count[None]))
                 status.finish("complete", wall_time=wall)  # a signal from here on finds the run complete
@@ -387,10 +388,12 @@ class Simulation:
                 progress.advanced(self.time, self.step_count)
                 last_checkpoint = self._checkpoint_if_due(out, last_checkpoint)
             due = [op for op in self.operations if op.trigger is None or op.trigger.fires(times[k], end)]
+            writing = wallclock.perf_counter()
             sample = self.sample(times[k])
             for op in due:
                 op.write(sample)
             self._measure_stiffness(sample)
+            self.output_wall += wallclock.perf_counter() - writing
             self.position = SoakPosition(k + 1)
             progress.measured(sample.measures, sample.time)
             last_checkpoint = self._checkpoint_if_due(out, last_checkpoint)

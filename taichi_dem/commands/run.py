@@ -105,27 +105,19 @@ def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress:
              resume: bool = False) -> Path:
     """Prepare and soak a case into the run folder ``out`` (``resume``: continue its
     soak from the folder's checkpoint), then draw its default renders and plots (what
-    ``taichi-dem run`` does after checking its arguments)."""
+    ``taichi-dem run`` does after checking its arguments).  The drawing process starts
+    with the run, so that its imports overlap the soak (render/drawing.py)."""
     from ..simulation import Simulation
 
-    out = Simulation(case, arch=arch, threads=threads).run(out, progress=progress, resume=resume)
-    draw_defaults(out, case)
+    with drawer_for(case) as drawer:
+        out = Simulation(case, arch=arch, threads=threads).run(out, progress=progress, resume=resume)
+        drawer.draw(out)
     return out
 
 
-def draw_defaults(out: Path, case) -> None:
-    """The run's default renders (case output.renders, with the series) and plots
-    (output.plots); a failure here is a warning, never fatal: the run is complete."""
-    from ..render.plots import plot_run
-    from ..render.snapshots import render_defaults
+def drawer_for(case, second_process: bool = True):
+    """The Drawer of a case's default renders (output.renders, with the series) and
+    plots (output.plots)."""
+    from ..render.drawing import Drawer
 
-    jobs = []
-    if case.output.renders and case.output.vtk:
-        jobs.append(render_defaults)
-    if case.output.plots:
-        jobs.append(plot_run)
-    for draw in jobs:
-        try:
-            draw(out)
-        except Exception as exc:  # drawing must not lose a finished run
-            print(f"taichi-dem: warning: {draw.__name__} failed: {exc}", file=sys.stderr)
+    return Drawer(case.output.renders and case.output.vtk, case.output.plots, second_process)

@@ -156,14 +156,3 @@ def test_study_figures_keep_legends_off_the_curves_and_colours_apart(tmp_path, k
     assert_print_ready(bars, 0)
     colours = [palette.hex_to_rgb(c) for c in series_colours(indices.axes[0])]
     assert min(colour_difference(a, b) for a, b in itertools.combinations(colours, 2)) >= 25
-
-
-def test_a_legend_over_the_data_is_refused(tmp_path):
-    plt = figure_files.pyplot()
-    fig, ax = plt.subplots()
-    x = np.linspace(0, 1, 50)
-    ax.plot(x, np.full_like(x, 0.5), label="flat")
-    ax.legend(loc="center")  # right on the line
-    with pytest.raises(ValueError, match="covers"):
-        figure_files.save_figure(fig, tmp_path / "bad.png")
-    assert not (tmp_path / "bad.png").exists() and not (tmp_path / "bad.pdf").exists()

@@ -1,0 +1,48 @@
+"""The run's renders and plots drawn on two processes (render/drawing.py): the same
+files as drawn in one, a dead second process falls back to this one, a failure is a
+warning."""
+from __future__ import annotations
+
+import os
+import signal
+
+from taichi_dem.render import drawing
+
+EXPECTED = {"images/initial.png", "images/final.png", "images/initial_final.png", "plots/indices.png",
+            "plots/indices.pdf", "plots/bed.png", "plots/diagnostics.png"}
+
+
+def written(run) -> set[str]:
+    return {str(p.relative_to(run)) for p in run.rglob("*") if p.suffix in (".png", ".pdf")}
+
+
+def test_two_processes_draw_what_one_draws(bed_run, tmp_path):
+    with drawing.Drawer(renders=True, plots=True) as drawer:
+        assert drawer.pool is not None
+        drawer.draw(bed_run)
+    two = written(bed_run)
+    assert EXPECTED <= two
+    for p in bed_run.rglob("*.png"):
+        p.unlink()
+    for p in bed_run.rglob("*.pdf"):
+        p.unlink()
+    with drawing.Drawer(renders=True, plots=True, second_process=False) as drawer:
+        assert drawer.pool is None
+        drawer.draw(bed_run)
+    assert written(bed_run) == two
+
+
+def test_a_killed_drawing_process_leaves_the_drawing_to_this_one(bed_run):
+    with drawing.Drawer(renders=True, plots=True) as drawer:
+        drawer.pool.submit(os.getpid).result()  # the process is up
+        for pid in list(drawer.pool._processes):
+            os.kill(pid, signal.SIGKILL)
+        drawer.draw(bed_run)
+    assert EXPECTED <= written(bed_run)
+
+
+def test_a_failed_drawing_is_a_warning(not_a_run, capsys):
+    with drawing.Drawer(renders=True, plots=True) as drawer:
+        drawer.draw(not_a_run)  # neither renders nor plots can read this folder
+    err = capsys.readouterr().err
+    assert "warning: render_defaults failed" in err or "warning: plot_run failed" in err
