@@ -26,6 +26,8 @@ Nothing is extrapolated: every figure is for the steps run.
 from __future__ import annotations
 
 import argparse
+import csv
+import contextlib
 import json
 import os
 import re
@@ -38,8 +40,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-BED_IN = ROOT / "benchmarks" / "liggghts" / "sr2_bed.in"
-FROM_DATA_IN = ROOT / "benchmarks" / "liggghts" / "sr2_from_data.in"
+LIGGGHTS_DIR = ROOT / "benchmarks" / "liggghts"
+BED_IN = LIGGGHTS_DIR / "sr2_bed.in"
+FROM_DATA_IN = LIGGGHTS_DIR / "sr2_from_data.in"
 CASE = ROOT / "cases" / "mixed_sr2.toml"
 from taichi_dem.commands.bench import machine  # noqa: E402  (one description of the machine)
 
@@ -129,15 +132,20 @@ BED_RE = re.compile(r"BED (\w+) (.*)")
 
 
 def run_liggghts(steps: int, ranks: int, dt: float, pre: str = "yes", every: int = 10,
-                 data: str | None = None) -> dict:
-    """LIGGGHTS on sr2_bed.in (its own random bed), or on sr2_from_data.in from ``data``."""
+                 data: str | None = None, dump_every: int = 0, work_dir: str | None = None,
+                 extra_vars: tuple = ()) -> dict:
+    """LIGGGHTS on sr2_bed.in (its own random bed), or on sr2_from_data.in from ``data``
+    (with ``dump_every`` > 0: a dump custom frame every that many steps, into
+    ``work_dir``/dump/, which is kept; otherwise the work folder is a temporary one)."""
     exe = liggghts_binary()
     # stdbuf: line-buffered stdout, so the MARK lines arrive (and are timestamped) when printed
     stdbuf = [shutil.which("stdbuf"), "-oL"] if shutil.which("stdbuf") else []
     cmd = stdbuf + [exe, "-in", str(FROM_DATA_IN if data else BED_IN), "-log", "none", "-nocite", "-var", "dt", repr(dt),
                     "-var", "nswell", str(steps), "-var", "pre", pre, "-var", "every", str(every)]
+    for name, value in extra_vars:
+        cmd += ["-var", name, str(value)]
     if data:
-        cmd += ["-var", "data", str(Path(data).resolve())]
+        cmd += ["-var", "data", str(Path(data).resolve()), "-var", "dumpevery", str(dump_every)]
     if ranks > 1:
         mpirun = [shutil.which("mpirun") or "mpirun"]
         if os.geteuid() == 0:
@@ -145,7 +153,7 @@ def run_liggghts(steps: int, ranks: int, dt: float, pre: str = "yes", every: int
         cmd = mpirun + ["-np", str(ranks)] + cmd
     marks, beds, loops = {}, {}, []
     tail = []
-    with tempfile.TemporaryDirectory() as work:
+    with (contextlib.nullcontext(work_dir) if work_dir else tempfile.TemporaryDirectory()) as work:
         t0 = time.perf_counter()
         proc = subprocess.Popen(cmd, cwd=work, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
         swelling = False
@@ -171,7 +179,176 @@ def run_liggghts(steps: int, ranks: int, dt: float, pre: str = "yes", every: int
             "bed": "ours (same bed)" if data else "own random bed",
             "every": every, "swell_s": marks["SWELL_END"] - marks["SWELL_START"], "loop_s": sum(loops),
             "chunks": len(loops), "settle_s": marks["SETTLE_END"] - marks["SETTLE_START"], "process_s": process,
+            "marks_swell_start": marks["SWELL_START"], "marks_swell_end": marks["SWELL_END"],
             "settled": beds.get("settled"), "swollen": beds.get("swollen")}
+
+
+# ------------------------------------------------------------- whole processes
+LOG_TIME = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) ")
+INDICES = ("S", "M1", "M2", "bed_height")
+
+
+def pack_with_liggghts(work: Path, dt: float, settle_steps: int) -> Path:
+    """LIGGGHTS generates and settles its own SR 2 bed (sr2_bed.in, no soaking) and
+    writes it with write_data: the packed bed both codes soak."""
+    path = work / "settled.data"
+    run_liggghts(0, 1, dt, work_dir=str(work), extra_vars=(("nsettle", settle_steps), ("dataout", path)))
+    return path
+
+
+def our_case(bed: Path, work: Path) -> Path:
+    """cases/mixed_sr2.toml, soaking the LIGGGHTS bed (preparation.file, types 1 and 2)."""
+    import tomli_w
+
+    from taichi_dem._toml import tomllib
+
+    case = tomllib.loads(CASE.read_text())
+    case["preparation"] = {"method": "explicit", "file": str(bed), "types": {"1": "fine", "2": "coarse"}}
+    path = work / "sr2_liggghts_bed.toml"
+    path.write_text(tomli_w.dumps(case))
+    return path
+
+
+def log_times(run_log: Path) -> dict:
+    """Wall-clock stamps (epoch s) of run.log's first line and of its 'prepared' and
+    'soaked' lines, and the figures those lines state."""
+    import datetime
+
+    out = {}
+    for line in run_log.read_text().splitlines():
+        m = LOG_TIME.match(line)
+        if not m:
+            continue
+        stamp = datetime.datetime.strptime(m.group(1), "%Y-%m-%d %H:%M:%S,%f").timestamp()
+        out.setdefault("first", stamp)
+        if " prepared in " in line:
+            out["prepared"], out["prepare_s"] = stamp, float(line.split(" prepared in ")[1].split()[0])
+        elif " soaked " in line:
+            out["soaked"] = stamp
+            out["soak_s"] = float(re.search(r"steps, ([\d.]+) s wall time", line).group(1))
+            out["outputs_s"] = float(re.search(r"\(([\d.]+) s of it sampling", line).group(1))
+            out["steps"] = int(re.search(r"in (\d+) steps", line).group(1))
+    return out
+
+
+def run_ours_whole(case_file: Path, out: Path, overrides: tuple = ()) -> dict:
+    """`taichi-dem run CASE --out OUT` as a user types it, timed start to finish; its
+    parts from run.log (start-up until the first log line, preparation, the soak and
+    within it the outputs, and the renders and plots after it)."""
+    exe = Path(sys.executable).parent / "taichi-dem"
+    cmd = [str(exe), "run", str(case_file), "--out", str(out), "--overwrite"]
+    for o in overrides:
+        cmd += ["--set", o]
+    start_epoch, t0 = time.time(), time.perf_counter()
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    process = time.perf_counter() - t0
+    if done.returncode != 0:
+        raise RuntimeError(f"taichi-dem run failed ({done.returncode}): {done.stderr[-2000:]}")
+    lt = log_times(out / "run.log")
+    # an explicit bed logs no 'prepared' line: its loading lies between the first line and the soak
+    lt.setdefault("prepare_s", lt["soaked"] - lt["soak_s"] - lt["first"])
+    end_epoch = start_epoch + process
+    rows = list(csv.DictReader(open(out / "indices.csv")))
+    return {"code": "taichi_dem", "threads": 1, "process_s": process, "steps": lt["steps"],
+            "startup_s": lt["first"] - start_epoch, "prepare_s": lt["prepare_s"],
+            "stepping_s": lt["soak_s"] - lt["outputs_s"], "outputs_s": lt["outputs_s"],
+            "end_s": end_epoch - lt["soaked"], "overrides": list(overrides),
+            "end_state": {k: float(rows[-1][k]) for k in INDICES}}
+
+
+def run_liggghts_whole(bed: Path, ranks: int, dt: float, steps: int, dump_every: int, work: Path) -> dict:
+    """LIGGGHTS soaking the same bed with a dump every output interval, timed start to
+    finish; its end state from our analysis of its last dump (taichi-dem analyze)."""
+    work.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(work / "dump", ignore_errors=True)
+    r = run_liggghts(steps, ranks, dt, data=str(bed), dump_every=dump_every, work_dir=str(work))
+    table = work / "indices.csv"
+    subprocess.run([str(Path(sys.executable).parent / "taichi-dem"), "analyze", "--format", "liggghts",
+                    str(work / "dump" / "bed_*.liggghts"), "--species", "1=fine,2=coarse", "--dt", repr(dt),
+                    "--box", "0,0,0,0.1,0.1,1", "--out", str(table)], check=True, capture_output=True, text=True)
+    rows = list(csv.DictReader(open(table)))
+    r.update({"startup_s": r["marks_swell_start"], "stepping_s": r["swell_s"], "end_s": r["process_s"] - r["marks_swell_end"],
+              "end_state": {k: float(rows[-1][k]) for k in INDICES}, "frames": len(rows)})
+    return r
+
+
+def whole(args) -> int:
+    """Whole processes on LIGGGHTS's packed bed, interleaved, with the load average."""
+    import taichi_dem
+
+    case = taichi_dem.load_case(str(CASE))
+    dt, soak, interval = case.time_step(), args.soak or case.time.soak, case.time.output_interval
+    steps, dump_every = int(round(soak / dt)), int(round(interval / dt))
+    work = Path(args.work)
+    work.mkdir(parents=True, exist_ok=True)
+    bed = pack_with_liggghts(work, dt, args.settle_steps)
+    case_file = our_case(bed, work)
+    print(f"machine: {machine()}\nSR 2 bed packed by LIGGGHTS ({args.settle_steps} settling steps), soaked "
+          f"{soak:g} s = {steps} steps of {dt:.6g} s, outputs every {interval:g} s, whole processes", flush=True)
+    ours_settings = [("taichi-dem run", ())] + [(f"taichi-dem run --set {o}", (o,)) for o in args.variant]
+    extra = (f"time.soak={soak:g}",) if args.soak else ()
+    results = []
+    for rep in range(1, args.repeats + 1):
+        configs = [(name, o) for name, o in ours_settings] + [(f"LIGGGHTS {n} rank{'s' if n > 1 else ''}", n)
+                                                             for n in (args.ranks or [1, 2])]
+        for name, what in configs:
+            before = load()
+            if name.startswith("LIGGGHTS"):
+                r = run_liggghts_whole(bed, what, dt, steps, dump_every, work / f"liggghts_{what}")
+            else:
+                r = run_ours_whole(case_file, work / f"ours_{len(what)}_{'_'.join(what)}".replace("=", "-"),
+                                   tuple(what) + extra)
+            r.update({"repeat": rep, "config": name, "load_before": before, "load_after": load()})
+            results.append(r)
+            print(f"  repeat {rep}: {name:48s} load {before:.2f}  process {r['process_s']:6.2f} s  "
+                  + "  ".join(f"{k} {r['end_state'][k]:.4f}" for k in INDICES), flush=True)
+    print()
+    print(whole_table(results))
+    ratios = whole_ratios(results)
+    print()
+    for line in ratios["lines"]:
+        print(line)
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps({"machine": machine(), "dt": dt, "soak": soak, "steps": steps,
+                                           "dump_every": dump_every, "settle_steps": args.settle_steps,
+                                           "results": results, "ratios": ratios}, indent=2))
+    print(f"\nwritten: {args.json}")
+    return 0
+
+
+def whole_table(results: list[dict]) -> str:
+    rows = ["| repeat | command | load before / after | whole process (s) | start-up (s) | preparation (s) | "
+            "stepping (s) | outputs in the soak (s) | after the soak (s) | steps | "
+            + " | ".join(INDICES) + " |", "|" + "---|" * (10 + len(INDICES))]
+    for r in results:
+        prep = f"{r['prepare_s']:.2f}" if "prepare_s" in r else "-"
+        outs = f"{r['outputs_s']:.2f}" if "outputs_s" in r else "(in stepping)"
+        rows.append(f"| {r['repeat']} | {r['config']} | {r['load_before']:.2f} / {r['load_after']:.2f} | "
+                    f"{r['process_s']:.2f} | {r['startup_s']:.2f} | {prep} | {r['stepping_s']:.2f} | {outs} | "
+                    f"{r['end_s']:.2f} | {r['steps']} | " + " | ".join(f"{r['end_state'][k]:.4f}" for k in INDICES) + " |")
+    return "\n".join(rows)
+
+
+def whole_ratios(results: list[dict]) -> dict:
+    """Per repeat, LIGGGHTS' whole process / ours (the runs of one repeat ran next to each other)."""
+    out, lines = {}, []
+    ours = sorted({r["config"] for r in results if r["code"] == "taichi_dem"})
+    theirs = sorted({r["config"] for r in results if r["code"] == "LIGGGHTS"})
+    for mine in ours:
+        for other in theirs:
+            vals = []
+            for rep in sorted({r["repeat"] for r in results}):
+                a = [r for r in results if r["repeat"] == rep and r["config"] == other]
+                b = [r for r in results if r["repeat"] == rep and r["config"] == mine]
+                if a and b:
+                    vals.append(a[0]["process_s"] / b[0]["process_s"])
+            if vals:
+                key = f"{other} / {mine}"
+                out[key] = {"per_repeat": vals, "median": statistics.median(vals)}
+                lines.append(f"{key}: whole-process ratio median {statistics.median(vals):.2f} "
+                             f"(per repeat {', '.join(f'{v:.2f}' for v in vals)})")
+    out["lines"] = lines
+    return out
 
 
 # --------------------------------------------------------------------------- report
@@ -235,6 +412,14 @@ def main(argv=None) -> int:
     ap.add_argument("--same-bed", action="store_true",
                     help="LIGGGHTS soaks our settled bed (written by our run just before it, as a data file; "
                          "tangential springs start at zero) instead of generating and settling its own")
+    ap.add_argument("--whole", action="store_true",
+                    help="whole processes as users run them: LIGGGHTS packs the bed (write_data); `taichi-dem run` "
+                         "and LIGGGHTS (1 and 2 ranks) each soak it for the case's 20 s with outputs every 0.5 s")
+    ap.add_argument("--variant", action="append", default=[],
+                    help="with --whole: also time `taichi-dem run --set KEY=VALUE` (repeatable, one setting each)")
+    ap.add_argument("--soak", type=float, default=0.0, help="with --whole: soaking time (s; default the case's)")
+    ap.add_argument("--settle-steps", type=int, default=7500, help="with --whole: LIGGGHTS settling steps")
+    ap.add_argument("--work", default=str(ROOT / "runs" / "vs_liggghts_whole"), help="with --whole: work folder")
     ap.add_argument("--ours-child", nargs=2, type=int, metavar=("STEPS", "THREADS"), help=argparse.SUPPRESS)
     ap.add_argument("--bed-out", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -244,9 +429,13 @@ def main(argv=None) -> int:
     if liggghts_binary() is None:
         print("LIGGGHTS not found: apt-get install -y liggghts", file=sys.stderr)
         return 2
+    sys.path.insert(0, str(ROOT))
+    if args.whole:
+        if args.json == str(ROOT / "runs" / "vs_liggghts.json"):
+            args.json = str(ROOT / "benchmarks" / "results" / "vs_liggghts_whole.json")
+        return whole(args)
     ranks = args.ranks or [1, 2]
     threads = args.threads or [1, 2]
-    sys.path.insert(0, str(ROOT))
     import taichi_dem
 
     dt = taichi_dem.load_case(str(CASE)).time_step()
