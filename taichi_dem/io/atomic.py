@@ -87,6 +87,9 @@ class LineAppender:
         self._size += len(data)
 
     def close(self) -> None:
-        if self._fd is not None:
+        if getattr(self, "_fd", None) is not None:
             os.close(self._fd)
             self._fd = None
+
+    def __del__(self) -> None:  # a table never closed (a test's, a crashed run's) frees its descriptor
+        self.close()
