@@ -14,7 +14,8 @@ from typing import Iterable, Iterator
 import numpy as np
 
 from ..errors import UserError
-from ..io.run_folder import META_NAME, CsvLog, RunFolder
+from ..io.atomic import write_file
+from ..io.run_folder import META_NAME, RunFolder, table_text
 from .cells import Box
 from .tracker import IndexTracker
 
@@ -36,15 +37,7 @@ class Table:
         path = Path(path)
         if path.parent and not path.parent.exists():
             raise UserError(f"cannot write {path}: the folder {path.parent} does not exist")
-        if not self.rows:
-            path.write_text(",".join(self.columns) + "\n")
-            return path
-        log = CsvLog(path, columns=self.columns)
-        try:
-            for row in self.rows:
-                log.append(row)
-        finally:
-            log.close()
+        write_file(path, table_text(self.columns, self.rows))  # whole: it may replace a run's indices.csv
         return path
 
 

@@ -79,6 +79,11 @@ class CsvLog:
             self._file = None
 
 
+def table_text(columns: list[str], rows: list[dict]) -> str:
+    """A whole table as CsvLog writes it: the header, then one line per row."""
+    return _csv_lines([columns] + [[_fmt(row.get(k)) for k in columns] for row in rows])
+
+
 def _csv_lines(rows: list, last: list | None = None) -> str:
     buffer = io.StringIO(newline="")
     writer = csv.writer(buffer)
