@@ -472,6 +472,12 @@ class _LogFile(logging.FileHandler):
     def handleError(self, record) -> None:
         pass
 
+    def close(self) -> None:
+        try:
+            super().close()  # flushes what a full disk refused: that fails again
+        except OSError:
+            pass
+
 
 def _open_log(path: Path, append: bool = False) -> logging.Handler:
     handler = _LogFile(path, mode="a" if append else "w")

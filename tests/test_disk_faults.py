@@ -110,3 +110,24 @@ def test_out_that_is_a_file_or_under_a_file_is_one_line(tmp_path, capsys, where)
     assert main(["run", str(case_file(tmp_path)), "--out", str(out), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and str(blocker) in err and "Traceback" not in err
+
+
+def test_run_log_lines_a_full_disk_refuses_are_dropped_without_a_traceback(tmp_path, capsys):
+    import errno
+    import logging
+
+    from taichi_dem.simulation import _open_log
+
+    handler = _open_log(tmp_path / "run.log")
+    logger = logging.getLogger("taichi_dem")
+
+    def full_disk():
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    handler.stream.flush = full_disk
+    try:
+        logger.info("a line the disk has no room for")
+    finally:
+        logger.removeHandler(handler)
+        handler.close()  # flushes again: must not raise either
+    assert capsys.readouterr().err == ""
