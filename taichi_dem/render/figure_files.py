@@ -39,10 +39,19 @@ def close(fig) -> None:
 
 
 def save_figure(fig, png_path) -> Path:
-    """Write ``fig`` as ``png_path`` (200 dpi) and the same name with .pdf, then close it."""
+    """Write ``fig`` as ``png_path`` (200 dpi) and the same name with .pdf, each whole
+    or not at all (io/atomic.py: a full disk leaves no cut image), then close it."""
+    import io
+
+    from ..io.atomic import write_file
+
     png_path = Path(png_path)
     png_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png_path, dpi=FIGURE_DPI)
-    fig.savefig(png_path.with_suffix(VECTOR_SUFFIX))
-    close(fig)
+    try:
+        for path, options in ((png_path, {"dpi": FIGURE_DPI}), (png_path.with_suffix(VECTOR_SUFFIX), {})):
+            encoded = io.BytesIO()
+            fig.savefig(encoded, format=path.suffix[1:], **options)
+            write_file(path, encoded.getvalue())
+    finally:
+        close(fig)
     return png_path

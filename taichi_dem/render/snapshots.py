@@ -464,9 +464,15 @@ class SnapshotScene:
 def save_png(pixels: np.ndarray, path: str | Path) -> Path:
     from PIL import Image
 
+    import io
+
+    from ..io.atomic import write_file
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(pixels).save(path)
+    encoded = io.BytesIO()
+    Image.fromarray(pixels).save(encoded, format="PNG")
+    write_file(path, encoded.getvalue())  # whole or not at all: a full disk leaves no cut image
     return path
 
 
