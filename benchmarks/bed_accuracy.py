@@ -39,11 +39,18 @@ INDICES = ("S", "M1", "M2", "vbar_p", "bed_height")
 # difference of two runs that each scatter by the floor has a spread of sqrt(2) floors,
 # and 2 sqrt(2) floors is its two-sided 95 % bound.
 SIGNIFICANT = 2 * math.sqrt(2)
-DEFAULT_LABEL = "dt 0.2 T_R (default)"
+DEFAULT_LABEL = "dt 0.2 T_R (fixed)"  # the fixed step the floors and the reference are run at
+# The case's default step: it follows the swelling bed (time.follow_rayleigh, limited by
+# the bed's stiffness; docs/physics.md).
+FOLLOW_DEFAULT_LABEL = "dt follows T_R (0.2), stiffness limit (default)"
+FIXED = ["time.follow_rayleigh=false"]
+# Labels of earlier sweeps, from before the step followed the bed by default.
+LEGACY_LABELS = {"dt 0.2 T_R (default)": DEFAULT_LABEL, "dt follows T_R (0.2)": "dt follows T_R (0.2), no limit",
+                 "dt 0.2002 T_R (perturbed default)": "dt 0.2002 T_R (perturbed, fixed)"}
 REFERENCE_LABEL = "dt 0.05 T_R (reference)"
 # The default with dt 0.1 % longer: how far two runs of practically the same setting on
 # the same bed drift apart in 20 s (granular flow is chaotic), the same-bed floor.
-PERTURBED_LABEL = "dt 0.2002 T_R (perturbed default)"
+PERTURBED_LABEL = "dt 0.2002 T_R (perturbed, fixed)"
 
 def rayleigh_time() -> float:
     """T_R of the bed's smallest dry sphere (the unit of the swept steps)."""
@@ -55,25 +62,42 @@ def rayleigh_time() -> float:
 # (label, case overrides): one point each on the chart.  The sweep spans 1 % to 150 % of
 # T_R (issue 6, item 4); steps above T_R need time.allow_above_rayleigh.
 SETTINGS = [
-    ("dt 0.01 T_R", ["time.rayleigh_fraction=0.01"]),
-    (REFERENCE_LABEL, ["time.rayleigh_fraction=0.05"]),
-    ("dt 0.1 T_R", ["time.rayleigh_fraction=0.1"]),
-    (DEFAULT_LABEL, []),
-    ("dt 0.3 T_R", ["time.rayleigh_fraction=0.3"]),
-    ("dt 0.4 T_R", ["time.rayleigh_fraction=0.4"]),
-    ("dt 0.5 T_R", ["time.rayleigh_fraction=0.5"]),
-    ("dt 0.7 T_R", ["time.rayleigh_fraction=0.7"]),
-    ("dt 1.0 T_R", ["time.rayleigh_fraction=1.0"]),
-    ("dt 1.5 T_R", [f"time.step={1.5 * rayleigh_time():.6g}", "time.allow_above_rayleigh=true"]),
-    ("dt follows T_R (0.2)", ["time.follow_rayleigh=true"]),
-    ("increment spring (0.2)", ["contact.tangential=increment"]),
-    ("f32 (0.2)", ["execution.precision=f32"]),
-    ("f32 dt 0.4 T_R", ["execution.precision=f32", "time.rayleigh_fraction=0.4"]),
-    ("f32 dt 0.5 T_R", ["execution.precision=f32", "time.rayleigh_fraction=0.5"]),
-    (PERTURBED_LABEL, ["time.rayleigh_fraction=0.2002"]),
+    ("dt 0.01 T_R", FIXED + ["time.rayleigh_fraction=0.01"]),
+    (REFERENCE_LABEL, FIXED + ["time.rayleigh_fraction=0.05"]),
+    ("dt 0.1 T_R", FIXED + ["time.rayleigh_fraction=0.1"]),
+    (DEFAULT_LABEL, FIXED),
+    ("dt 0.3 T_R", FIXED + ["time.rayleigh_fraction=0.3"]),
+    ("dt 0.4 T_R", FIXED + ["time.rayleigh_fraction=0.4"]),
+    ("dt 0.5 T_R", FIXED + ["time.rayleigh_fraction=0.5"]),
+    ("dt 0.7 T_R", FIXED + ["time.rayleigh_fraction=0.7"]),
+    ("dt 1.0 T_R", FIXED + ["time.rayleigh_fraction=1.0"]),
+    ("dt 1.5 T_R", FIXED + [f"time.step={1.5 * rayleigh_time():.6g}", "time.allow_above_rayleigh=true"]),
+    ("dt follows T_R (0.2), no limit", ["time.follow_rayleigh=true", "time.follow_limit=1000"]),
+    ("dt follows T_R (0.2), limit 1.4", ["time.follow_rayleigh=true", "time.follow_limit=1.4"]),
+    ("dt follows T_R (0.2), limit 1.8", ["time.follow_rayleigh=true", "time.follow_limit=1.8"]),
+    (FOLLOW_DEFAULT_LABEL, ["time.follow_rayleigh=true", "time.follow_limit=stiffness"]),
+    ("increment spring (0.2)", FIXED + ["contact.tangential=increment"]),
+    ("f32 (0.2)", FIXED + ["execution.precision=f32"]),
+    ("f32 dt 0.4 T_R", FIXED + ["execution.precision=f32", "time.rayleigh_fraction=0.4"]),
+    ("f32 dt 0.5 T_R", FIXED + ["execution.precision=f32", "time.rayleigh_fraction=0.5"]),
+    (PERTURBED_LABEL, FIXED + ["time.rayleigh_fraction=0.2002"]),
 ]
 FLOOR_SEEDS = (1, 2, 3, 4, 5)
 QUIET = ["output.vtk=false", "output.renders=false", "output.plots=false"]
+
+
+def read_results(path: Path) -> dict:
+    """A saved sweep, its runs under today's labels (LEGACY_LABELS)."""
+    data = json.loads(path.read_text())
+    runs = {}
+    for label, run in data.get("runs", {}).items():
+        for old, new in LEGACY_LABELS.items():
+            if label == old or label.startswith(old + " seed "):
+                label = new + label[len(old):]
+        runs[label] = run
+    if "runs" in data:
+        data["runs"] = runs
+    return data
 
 
 def slug(label: str) -> str:
@@ -127,7 +151,7 @@ def jobs_to_run() -> list[tuple[str, int, list[str]]]:
     """(label, seed, overrides): every setting on bed 1, then the default on the other beds,
     most expensive first so two at a time finish together."""
     jobs = [(label, 1, overrides) for label, overrides in SETTINGS]
-    jobs += [(f"{DEFAULT_LABEL} seed {seed}", seed, []) for seed in FLOOR_SEEDS if seed != 1]
+    jobs += [(f"{DEFAULT_LABEL} seed {seed}", seed, FIXED) for seed in FLOOR_SEEDS if seed != 1]
     return jobs
 
 
@@ -323,9 +347,16 @@ and 1.0 and 1.5 T_R, which blow up like 0.5 and 0.7): 0.4 T_R raises M1 beyond t
 3.5 floors), 0.3 T_R in two of three (8.2, 3.3; 2.7 in this one), 0.5 T_R and above blow
 up in all three, and the default 0.2 T_R and the increment spring stay inside the bound
 in all three. 0.1 T_R crossed it once, marginally (M1 3.0 in the first sweep; 2.3 and
-2.2 since): read as chance. A step that follows the Rayleigh time (`time.follow_rayleigh`) is cheap
-but makes the bed 3 % taller at 20 s (7.6 and 6.7 floors of the bed height in the two
-sweeps that record it): it stays opt-in. The increment spring changes nothing
+2.2 since): read as chance. A step that follows the Rayleigh time alone
+(`time.follow_limit = 1000`) is the cheapest stable setting but makes the bed 3 % taller
+at 20 s (7.6, 6.7 and 6.1 floors of the bed height in the three sweeps that record it):
+the bed's stiffest sphere softens only 1.4x while T_R grows 2.4x
+(`python benchmarks/bed_stiffness.py`; docs/physics.md, time step), so late in the soak
+that step is too long. Held to the bed's softening (`time.follow_limit = "stiffness"`)
+it stays inside the bound on every index (largest deviation 1.1 floors) with 20 % fewer
+steps than the fixed step; it is the case's default. Fixed caps of 1.4 and 1.8 times
+the dry step also stay inside (1.0 and 1.3 floors) with 27 % and 39 % fewer steps: on
+this bed, but a cap does not follow a bed that compresses differently. The increment spring changes nothing
 measurable in this bed, so LIGGGHTS' history form stays the default, which keeps the
 cross-check with LIGGGHTS exact.
 
@@ -347,10 +378,10 @@ origin rebounds 3-11 % off f64; docs/stability.md), so it is refused where posit
 resolve worse than 2.5e-4 of the smallest radius; the gain at the study's bed size is
 inside this machine's drift; and the exact cross-check with LIGGGHTS (double precision)
 and the study's reproduction are f64 runs. For large beds, where f32 gains 28-33 %, set
-it per case. The default 0.2 T_R is the cheapest fixed f64 step the bed cannot tell
+it per case. The 0.2 T_R dry step is the cheapest fixed f64 step the bed cannot tell
 from the reference in all three sweeps, keeps a 2.5x margin to the step at which this
-bed blows up, and is the step of the study's LIGGGHTS runs, so the two compare step for
-step."""
+bed blows up, and is the step of the study's LIGGGHTS runs, so with
+`time.follow_rayleigh = false` the two compare step for step."""
 
 
 def findings(data: dict) -> str:
@@ -375,21 +406,23 @@ def findings(data: dict) -> str:
         + ("; ".join(f"{l}: {', '.join(errors[l])}" for l in stable if errors[l]) or "none") + ".",
         "- No significant deviation on any index, cheapest first: "
         + (", ".join(f"{l} ({cost(data, l):.1f} s)" for l in clean) or "none") + ".",
-        f"- The same bed soaked at a 0.1 % longer default step differs from the default by (in replicate "
+        f"- The same bed soaked at a 0.1 % longer fixed step differs from the fixed step by (in replicate "
         f"floors) {chaos}: one sample of how far chaos alone moves a run (granular flow amplifies "
         "round-off), for scale.",
-        f"- The default ({cost(data, DEFAULT_LABEL):.1f} s, median of its runs on the replicate beds) is on the "
+        f"- The fixed 0.2 T_R step ({cost(data, DEFAULT_LABEL):.1f} s, median of its runs on the replicate beds) is on the "
         f"Pareto front for {len(on_front)} of "
         f"{len(measured)} indices ({', '.join(on_front) or 'none'}).",
     ]
     return "\n".join(lines)
 
 
-EARLIER = [RESULTS / "bed_accuracy_sweep1.json", RESULTS / "bed_accuracy_sweep2.json"]
-EARLIER_NOTE = ("Two earlier sweeps (2026-12-13, engines that differ from this one in the order of "
-                "floating-point sums only) are kept in benchmarks/results/bed_accuracy_sweep1.json and "
-                "_sweep2.json; their tables and findings: "
-                "[docs/notes/2026-12-13-bed-accuracy-sweeps.md](../docs/notes/2026-12-13-bed-accuracy-sweeps.md).")
+EARLIER = [RESULTS / "bed_accuracy_sweep1.json", RESULTS / "bed_accuracy_sweep2.json",
+           RESULTS / "bed_accuracy_sweep3.json"]
+EARLIER_NOTE = ("Three earlier sweeps (2026-12-13 and 2026-12-14, engines that differ from this one in the order "
+                "of floating-point sums only) are kept in benchmarks/results/bed_accuracy_sweep1.json, _sweep2.json "
+                "and _sweep3.json; their tables and findings: "
+                "[docs/notes/2026-12-13-bed-accuracy-sweeps.md](../docs/notes/2026-12-13-bed-accuracy-sweeps.md) and "
+                "[docs/notes/2026-12-15-step-follows-bed-stiffness.md](../docs/notes/2026-12-15-step-follows-bed-stiffness.md).")
 
 
 def earlier_sweep() -> str:
@@ -397,7 +430,7 @@ def earlier_sweep() -> str:
     out = ""
     for path in EARLIER:
         if path.is_file():
-            data = json.loads(path.read_text())
+            data = read_results(path)
             out += f"The {data.get('note', path.name)}, same criteria:\n\n{findings(data)}\n\n"
     return out
 
@@ -408,7 +441,7 @@ def write_doc(data: dict, path: Path) -> None:
         "Regenerate with `python benchmarks/bed_accuracy.py` (runs what is missing; `--from-json` redraws). "
         "Every setting soaks the same settled bed (seed 1) for 20 s; deviation = |index - index of the "
         "0.05 T_R reference| at t = 20 s (vbar_p: its mean over the soak). The floor is the standard "
-        "deviation of each index over five replicate beds (seeds 1-5, default settings): a deviation / floor "
+        "deviation of each index over five replicate beds (seeds 1-5, the fixed 0.2 T_R step): a deviation / floor "
         "below 1 is inside the bed-to-bed noise. Wall time: soak only, one thread, two runs at a time "
         f"on {data['machine']} (load {data['load_average']} at the end).\n\n"
         f"![speed against accuracy, SR 2 bed](../benchmarks/results/bed_accuracy.png)\n\n{table(data)}\n\n"
@@ -439,7 +472,7 @@ def main() -> int:
     if args.earlier:
         print(earlier_sweep(), end="")
         return 0
-    saved = json.loads(args.json.read_text()) if args.json.is_file() else {}
+    saved = read_results(args.json) if args.json.is_file() else {}
     data = saved if args.from_json else run_all(args, saved)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(data, indent=2))

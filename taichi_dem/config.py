@@ -178,7 +178,8 @@ class TimeSettings:
     # Follow the growing Rayleigh time of the smallest sphere as the bed swells, no
     # faster than follow_limit allows: "stiffness" (the bed's stiffest sphere softens
     # more slowly than T_R grows: stiffness.py), or a factor >= 1 on the dry step.
-    follow_rayleigh: bool = False
+    # Never below the dry step; false: the dry step throughout.
+    follow_rayleigh: bool = True
     follow_limit: float | str = "stiffness"
     # Allow a time step above the Rayleigh time (stability studies only).
     allow_above_rayleigh: bool = False

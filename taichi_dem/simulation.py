@@ -62,6 +62,7 @@ class Simulation:
         self.step_count = 0  # soaking steps taken
         self.prepared = False
         self.stiffness = None  # (soak start, latest) frequency bounds when the step follows them
+        self._stiffness_probe = None
         self.output_wall = 0.0  # wall time (s) spent sampling the bed and writing outputs in the soak
         self.preparation_time = 0.0  # simulated settling time (s)
         self.rng = np.random.default_rng(self.case.seed)
@@ -165,8 +166,8 @@ class Simulation:
 
     def current_time_step(self) -> float:
         """dt for the coming interval: fixed, or following the smallest sphere's
-        Rayleigh time as the bed swells (time.follow_rayleigh), up to time.follow_limit
-        x the dry step."""
+        Rayleigh time as the bed swells (time.follow_rayleigh), no faster than
+        time.follow_limit allows and never below the dry step."""
         settings = self.case.time
         if not settings.follow_rayleigh:
             return self.dt
@@ -175,7 +176,7 @@ class Simulation:
         if limit == "stiffness":
             start, now = self.stiffness or (0.0, 0.0)
             limit = start / now if start > 0 and now > 0 else growth  # no contacts: nothing stiffer than T_R
-        return self.case.time_step() * min(growth, limit)
+        return self.case.time_step() * max(1.0, min(growth, limit))
 
     def _measure_stiffness(self, sample) -> None:
         """Keep the bed's frequency bound (stiffness.py) at the soak's start and now, when
@@ -183,9 +184,11 @@ class Simulation:
         settings = self.case.time
         if not (settings.follow_rayleigh and settings.follow_limit == "stiffness"):
             return
-        from .stiffness import StiffnessProbe
+        if self._stiffness_probe is None:
+            from .stiffness import StiffnessProbe
 
-        bound = StiffnessProbe(self.case).frequency_bound(sample.snapshot, sample.contacts)
+            self._stiffness_probe = StiffnessProbe(self.case)
+        bound = self._stiffness_probe.frequency_bound(sample.snapshot, sample.contacts)
         self.stiffness = (self.stiffness[0] if self.stiffness else bound, bound)
 
     def sample(self, output_time: float | None = None):

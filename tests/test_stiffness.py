@@ -96,8 +96,8 @@ def test_the_rule_without_a_run():
     assert sim.current_time_step() == pytest.approx(1.5 * dt0, rel=1e-12)
     sim.stiffness = (3000.0, 1.0)  # softened more than T_R grew: T_R rules
     assert sim.current_time_step() == pytest.approx(growth * dt0, rel=1e-12)
-    sim.stiffness = (3000.0, 6000.0)  # stiffer than at the start (a bed pressed under a lid): the step shrinks
-    assert sim.current_time_step() == pytest.approx(0.5 * dt0, rel=1e-12)
+    sim.stiffness = (3000.0, 6000.0)  # stiffer than at the start (a bed pressed under a lid): the dry step
+    assert sim.current_time_step() == dt0
     sim.stiffness = (0.0, 2000.0)  # no contacts at the start: nothing to follow but T_R
     assert sim.current_time_step() == pytest.approx(growth * dt0, rel=1e-12)
     sim.case = dataclasses.replace(sim.case, time=dataclasses.replace(sim.case.time, follow_rayleigh=False))
