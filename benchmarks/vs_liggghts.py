@@ -29,6 +29,7 @@ import argparse
 import csv
 import contextlib
 import json
+import math
 import os
 import re
 import shutil
@@ -209,6 +210,27 @@ def our_case(bed: Path, work: Path) -> Path:
     return path
 
 
+def csv_case(bed: Path, work: Path) -> Path:
+    """The same case and spheres with the bed as a particle CSV (x, y, z, species,
+    velocities, spins), for a baseline checkout that reads no LIGGGHTS data files."""
+    import numpy as np
+    import tomli_w
+
+    from taichi_dem._toml import tomllib
+    from taichi_dem.io.liggghts_data import read_data_file
+    from taichi_dem.io.particles import write_particle_csv
+
+    data = read_data_file(bed)
+    csv_path = work / "settled.csv"
+    write_particle_csv(csv_path, {"x": data.x, "species": np.where(data.type == 1, 0, 1), "v": data.v,
+                                  "omega": data.omega}, ["fine", "coarse"])
+    case = tomllib.loads(CASE.read_text())
+    case["preparation"] = {"method": "explicit", "file": str(csv_path)}
+    path = work / "sr2_liggghts_bed_csv.toml"
+    path.write_text(tomli_w.dumps(case))
+    return path
+
+
 def log_times(run_log: Path) -> dict:
     """Wall-clock stamps (epoch s) of run.log's first line and of its 'prepared' and
     'soaked' lines, and the figures those lines state."""
@@ -226,17 +248,20 @@ def log_times(run_log: Path) -> dict:
         elif " soaked " in line:
             out["soaked"] = stamp
             out["soak_s"] = float(re.search(r"steps, ([\d.]+) s wall time", line).group(1))
-            out["outputs_s"] = float(re.search(r"\(([\d.]+) s of it sampling", line).group(1))
+            outputs = re.search(r"\(([\d.]+) s of it sampling", line)  # a baseline may not log it
+            out["outputs_s"] = float(outputs.group(1)) if outputs else float("nan")
             out["steps"] = int(re.search(r"in (\d+) steps", line).group(1))
     return out
 
 
-def run_ours_whole(case_file: Path, out: Path, overrides: tuple = ()) -> dict:
+def run_ours_whole(case_file: Path, out: Path, overrides: tuple = (), exe: Path | None = None) -> dict:
     """`taichi-dem run CASE --out OUT` as a user types it, timed start to finish; its
     parts from run.log (start-up until the first log line, preparation, the soak and
-    within it the outputs, and the renders and plots after it)."""
-    exe = Path(sys.executable).parent / "taichi-dem"
-    cmd = [str(exe), "run", str(case_file), "--out", str(out), "--overwrite"]
+    within it the outputs, and the renders and plots after it).  ``exe``: another
+    checkout's taichi-dem (the baseline), default this one's."""
+    exe = exe or Path(sys.executable).parent / "taichi-dem"
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = [str(exe), "run", str(case_file), "--out", str(out)]
     for o in overrides:
         cmd += ["--set", o]
     start_epoch, t0 = time.time(), time.perf_counter()
@@ -251,7 +276,8 @@ def run_ours_whole(case_file: Path, out: Path, overrides: tuple = ()) -> dict:
     rows = list(csv.DictReader(open(out / "indices.csv")))
     return {"code": "taichi_dem", "threads": 1, "process_s": process, "steps": lt["steps"],
             "startup_s": lt["first"] - start_epoch, "prepare_s": lt["prepare_s"],
-            "stepping_s": lt["soak_s"] - lt["outputs_s"], "outputs_s": lt["outputs_s"],
+            "stepping_s": lt["soak_s"] - (0.0 if math.isnan(lt["outputs_s"]) else lt["outputs_s"]),
+            "outputs_s": lt["outputs_s"],
             "end_s": end_epoch - lt["soaked"], "overrides": list(overrides),
             "end_state": {k: float(rows[-1][k]) for k in INDICES}}
 
@@ -286,6 +312,10 @@ def whole(args) -> int:
     print(f"machine: {machine()}\nSR 2 bed packed by LIGGGHTS ({args.settle_steps} settling steps), soaked "
           f"{soak:g} s = {steps} steps of {dt:.6g} s, outputs every {interval:g} s, whole processes", flush=True)
     ours_settings = [("taichi-dem run", ())] + [(f"taichi-dem run --set {o}", (o,)) for o in args.variant]
+    baseline = None
+    if args.baseline:
+        baseline = (Path(args.baseline).resolve() / ".venv" / "bin" / "taichi-dem", csv_case(bed, work))
+        ours_settings.insert(0, (f"taichi-dem run (baseline: {Path(args.baseline).name})", ()))
     extra = (f"time.soak={soak:g}",) if args.soak else ()
     results = []
     for rep in range(1, args.repeats + 1):
@@ -295,6 +325,8 @@ def whole(args) -> int:
             before = load()
             if name.startswith("LIGGGHTS"):
                 r = run_liggghts_whole(bed, what, dt, steps, dump_every, work / f"liggghts_{what}")
+            elif "(baseline" in name:
+                r = run_ours_whole(baseline[1], work / "baseline", extra, exe=baseline[0])
             else:
                 r = run_ours_whole(case_file, work / f"ours_{len(what)}_{'_'.join(what)}".replace("=", "-"),
                                    tuple(what) + extra)
@@ -322,7 +354,7 @@ def whole_table(results: list[dict]) -> str:
             + " | ".join(INDICES) + " |", "|" + "---|" * (10 + len(INDICES))]
     for r in results:
         prep = f"{r['prepare_s']:.2f}" if "prepare_s" in r else "-"
-        outs = f"{r['outputs_s']:.2f}" if "outputs_s" in r else "(in stepping)"
+        outs = f"{r['outputs_s']:.2f}" if not math.isnan(r.get("outputs_s", math.nan)) else "(in stepping)"
         rows.append(f"| {r['repeat']} | {r['config']} | {r['load_before']:.2f} / {r['load_after']:.2f} | "
                     f"{r['process_s']:.2f} | {r['startup_s']:.2f} | {prep} | {r['stepping_s']:.2f} | {outs} | "
                     f"{r['end_s']:.2f} | {r['steps']} | " + " | ".join(f"{r['end_state'][k]:.4f}" for k in INDICES) + " |")
@@ -418,6 +450,8 @@ def main(argv=None) -> int:
     ap.add_argument("--variant", action="append", default=[],
                     help="with --whole: also time `taichi-dem run --set KEY=VALUE` (repeatable, one setting each)")
     ap.add_argument("--soak", type=float, default=0.0, help="with --whole: soaking time (s; default the case's)")
+    ap.add_argument("--baseline", help="with --whole: also time the taichi-dem of this checkout (its .venv), on the "
+                                       "same spheres as a particle CSV: before against after in one script run")
     ap.add_argument("--settle-steps", type=int, default=7500, help="with --whole: LIGGGHTS settling steps")
     ap.add_argument("--work", default=str(ROOT / "runs" / "vs_liggghts_whole"), help="with --whole: work folder")
     ap.add_argument("--ours-child", nargs=2, type=int, metavar=("STEPS", "THREADS"), help=argparse.SUPPRESS)

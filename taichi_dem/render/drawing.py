@@ -16,8 +16,12 @@ from pathlib import Path
 
 
 def _import_drawing() -> None:
-    """Runs in the second process while the soak runs: the imports a drawing needs."""
-    from . import plots, snapshots  # noqa: F401
+    """Runs in the second process while the soak runs: the imports a drawing needs
+    (the render and plot modules import VTK and matplotlib on first use)."""
+    from . import figure_files, plots, snapshots  # noqa: F401
+
+    snapshots._vtk()
+    figure_files.pyplot()
 
 
 def _render_defaults(out: str) -> None:
