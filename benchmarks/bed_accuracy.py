@@ -443,7 +443,8 @@ def write_doc(data: dict, path: Path) -> None:
         "0.05 T_R reference| at t = 20 s (vbar_p: its mean over the soak). The floor is the standard "
         "deviation of each index over five replicate beds (seeds 1-5, the fixed 0.2 T_R step): a deviation / floor "
         "below 1 is inside the bed-to-bed noise. Wall time: soak only, one thread, two runs at a time "
-        f"on {data['machine']} (load {data['load_average']} at the end).\n\n"
+        f"on {data['machine']} (load {data['load_average']} at the end"
+        + (f"; {data['load_note']}" if data.get("load_note") else "") + ").\n\n"
         f"![speed against accuracy, SR 2 bed](../benchmarks/results/bed_accuracy.png)\n\n{table(data)}\n\n"
         f"Findings (computed from the table):\n\n{findings(data)}\n\n{EARLIER_NOTE}\n\n{READING}\n")
     print(f"wrote {path}")
