@@ -15,8 +15,10 @@ Order of work in :meth:`Simulation.run`:
 Between launches, at most every ``output.checkpoint_interval`` of wall time and when
 SIGINT or SIGTERM arrives, the soak writes a checkpoint (checkpoint.py); a stopped
 run is marked "interrupted" and ``run(..., resume=True)`` continues it bit for bit.
-A failure (instability, overflow) marks run.json failed with its message; everything
-already written stays.  Renders and plots are the run command's (commands/run.py),
+A failure (instability, overflow, a write the disk refuses) marks run.json failed with
+its message where run.json can still be written; everything already written stays
+whole (io/atomic.py), and a bed that outgrew its lists continues from its checkpoint
+with a larger contact.neighbour_capacity.  Renders and plots are the run command's (commands/run.py),
 drawn from the finished folder.
 """
 from __future__ import annotations
