@@ -18,6 +18,9 @@ from pathlib import Path
 def _import_drawing() -> None:
     """Runs in the second process while the soak runs: the imports a drawing needs
     (the render and plot modules import VTK and matplotlib on first use)."""
+    import os
+
+    os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa's software renderer: one core each
     from . import figure_files, plots, snapshots  # noqa: F401
 
     snapshots._vtk()
