@@ -612,8 +612,9 @@ def _check_particles_inside(case: Case) -> None:
                 through = (f"{name}-" in case.box.walls and c < lo) or (f"{name}+" in case.box.walls and c > hi)
                 what = (f"crosses the {name}{'-' if c < lo else '+'} wall (its radius is {r:g} m)" if through
                         else "lies outside the box")
-                order = "after the header" if p.radius is None else "in atom-id order"  # a CSV, a LIGGGHTS file
-                where = f" (sphere {k + 1} of {source}, {order})" if source else ""
+                place = (f"row {k + 1} of {source}, after the header" if p.radius is None  # a CSV
+                         else f"sphere {k + 1} of {source}, in atom-id order")  # a LIGGGHTS file
+                where = f" ({place})" if source else ""
                 raise CaseError(f"preparation.particles[{k}]{where}: the sphere at "
                                 f"{name} = {c:g} m {what}; its centre must lie in [{lo:g}, {hi:g}] m along {name} "
                                 f"(a sphere may press into a wall by {WALL_OVERLAP_LIMIT:g} of its radius at most): "
