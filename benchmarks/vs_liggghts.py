@@ -341,11 +341,50 @@ def whole(args) -> int:
     for line in ratios["lines"]:
         print(line)
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps({"machine": machine(), "dt": dt, "soak": soak, "steps": steps,
-                                           "dump_every": dump_every, "settle_steps": args.settle_steps,
-                                           "results": results, "ratios": ratios}, indent=2))
+    data = {"machine": machine(), "dt": dt, "soak": soak, "steps": steps, "dump_every": dump_every,
+            "settle_steps": args.settle_steps, "results": results, "ratios": ratios}
+    Path(args.json).write_text(json.dumps(data, indent=2))
     print(f"\nwritten: {args.json}")
+    write_whole_doc(data)
     return 0
+
+
+WHOLE_DOC = ROOT / "docs" / "liggghts-whole-process.md"
+
+
+def write_whole_doc(data: dict, path: Path = WHOLE_DOC) -> None:
+    """The page BENCHMARKS.md includes: what was timed, the table, the ratios."""
+    results = data["results"]
+    loads = [r["load_before"] for r in results] + [r["load_after"] for r in results]
+    ours = [r for r in results if r["config"] == "taichi-dem run"]
+    mean = {k: statistics.mean(r[k] for r in ours) for k in ("process_s", "startup_s", "prepare_s", "stepping_s",
+                                                               "outputs_s", "end_s")} if ours else {}
+    split = (f"On average over its repeats the default command spent {mean['startup_s']:.1f} s starting "
+             f"(imports, `ti.init`, loading compiled kernels), {mean['prepare_s']:.1f} s loading the bed, "
+             f"{mean['stepping_s']:.1f} s stepping (the first launch's kernel loading included), "
+             f"{mean['outputs_s']:.1f} s sampling the bed and writing outputs inside the soak, and "
+             f"{mean['end_s']:.1f} s after it (renders and plots on two processes, then exit), of "
+             f"{mean['process_s']:.1f} s in all. ") if mean else ""
+    path.write_text(
+        "## The user's command against LIGGGHTS's, whole processes\n\n"
+        "Regenerate with `python benchmarks/vs_liggghts.py --whole [--baseline CHECKOUT] [--repeats 2]` "
+        "(`--whole --from-json` rewrites this page from benchmarks/results/vs_liggghts_whole.json). LIGGGHTS "
+        f"packs the SR 2 bed ({data['settle_steps']} settling steps of benchmarks/liggghts/sr2_bed.in) and "
+        "writes it with `write_data`; then each command soaks that same bed for "
+        f"{data['soak']:g} s with an output every {data['dump_every']} steps, as a user would run it, timed "
+        "from start to finish: `taichi-dem run CASE` with `preparation.file` the data file (frames, indices, "
+        "diagnostics, run status, renders and plots included), LIGGGHTS on 1 and 2 MPI ranks with "
+        "benchmarks/liggghts/sr2_from_data.in (a `dump custom` frame per output; its indices computed "
+        "afterwards by `taichi-dem analyze`, not timed). The commands of one repeat run one after "
+        "another, so that a change of load hits every code alike; the baseline, where there is one, is "
+        "another checkout's `taichi-dem` on the same spheres (as a particle CSV). The parts of our command "
+        "come from its run.log, LIGGGHTS' from the marks its input prints. End states: S, M1, M2 and bed "
+        "height (m) at the end; the replicate-bed spread of the SR 2 bed is S 0.016, M1 0.010, M2 0.025, "
+        "bed height 0.0012 (docs/bed-accuracy.md).\n\n"
+        f"Machine: {data['machine']}; load average between {min(loads):.2f} and {max(loads):.2f} during the "
+        "runs.\n\n" + whole_table(results) + "\n\n" + "\n".join(f"- {line}" for line in data["ratios"]["lines"])
+        + "\n\n" + split + "\n")
+    print(f"wrote {path}")
 
 
 def whole_table(results: list[dict]) -> str:
@@ -447,6 +486,8 @@ def main(argv=None) -> int:
     ap.add_argument("--whole", action="store_true",
                     help="whole processes as users run them: LIGGGHTS packs the bed (write_data); `taichi-dem run` "
                          "and LIGGGHTS (1 and 2 ranks) each soak it for the case's 20 s with outputs every 0.5 s")
+    ap.add_argument("--from-json", action="store_true", help="with --whole: rewrite its page from the saved "
+                                                                  "results, run nothing")
     ap.add_argument("--variant", action="append", default=[],
                     help="with --whole: also time `taichi-dem run --set KEY=VALUE` (repeatable, one setting each)")
     ap.add_argument("--soak", type=float, default=0.0, help="with --whole: soaking time (s; default the case's)")
@@ -467,6 +508,9 @@ def main(argv=None) -> int:
     if args.whole:
         if args.json == str(ROOT / "runs" / "vs_liggghts.json"):
             args.json = str(ROOT / "benchmarks" / "results" / "vs_liggghts_whole.json")
+        if args.from_json:
+            write_whole_doc(json.loads(Path(args.json).read_text()))
+            return 0
         return whole(args)
     ranks = args.ranks or [1, 2]
     threads = args.threads or [1, 2]

@@ -70,6 +70,7 @@ DOC_SECTIONS = (
     "engine-benchmarks.md",  # how to read the engine tables; what measurement chose each default
     "stability.md",  # the time step's stability map (impacts) and f32 far from the origin
     "bed-accuracy.md",  # speed against accuracy on the SR 2 bed (benchmarks/bed_accuracy.py writes it)
+    "liggghts-whole-process.md",  # the user's command against LIGGGHTS's (vs_liggghts.py --whole writes it)
     "liggghts-comparison.md",  # taichi_dem against LIGGGHTS 3.8
     "render-benchmarks.md",  # renders and frame writing
 )
