@@ -685,6 +685,7 @@ class Work:
     grid_layout: str         # "dense" or "hashed"
     grid_cells: int          # buckets of the neighbour grid
     memory_bytes: int        # device fields and the host's snapshots
+    step_follows: bool = False  # the soaking step may grow (time.follow_rayleigh with swelling)
 
     @property
     def steps(self) -> int:
@@ -703,7 +704,9 @@ class Work:
     def describe(self) -> str:
         """One line: spheres, steps, outputs, memory."""
         settling = f"up to {self.settling_steps:,} settling steps + " if self.settling_steps else ""
-        return (f"{self.spheres:,} spheres, {settling}{self.soak_steps:,} soaking steps of {self.time_step:.3g} s, "
+        soaking = (f"up to {self.soak_steps:,} soaking steps of {self.time_step:.3g} s (fewer as the step follows "
+                   "the swelling bed)" if self.step_follows else f"{self.soak_steps:,} soaking steps of {self.time_step:.3g} s")
+        return (f"{self.spheres:,} spheres, {settling}{soaking}, "
                 f"{self.output_count:,} outputs, neighbour capacity {self.neighbour_capacity}, "
                 f"{self.grid_layout} grid of {self.grid_cells:,} cells, about {self.memory_bytes / 2 ** 20:,.1f} MiB")
 
@@ -743,7 +746,8 @@ def estimate_work(case: Case) -> Work:
     settling = _steps(case.preparation.max_time, dt) if case.preparation.method != "explicit" else 0
     return Work(spheres=n, time_step=dt, settling_steps=settling, soak_steps=_steps(soak, dt),
                 output_count=outputs, neighbour_capacity=capacity, grid_layout=layout, grid_cells=cells,
-                memory_bytes=int(memory))
+                memory_bytes=int(memory),
+                step_follows=case.time.follow_rayleigh and any(sp.swelling.law != "none" for sp in case.species))
 
 
 def neighbour_capacity(case: Case) -> int:
