@@ -23,7 +23,22 @@ def _frame_fields(sample) -> dict:
     return {"TIME": sample.time, "STEP": sample.step}
 
 
-class FrameWriter:
+class _SeriesWriter:
+    """A ParaView series written at each output: its bookmark is the .pvd's entries."""
+
+    series: PvdSeries
+
+    def bookmark(self):
+        return [list(e) for e in self.series.entries]
+
+    def resume(self, bookmark):
+        self.series.resume(bookmark)
+
+    def close(self):
+        pass
+
+
+class FrameWriter(_SeriesWriter):
     """The ParaView series: one .vtp frame per output time listed in a .pvd at its
     output time (the simulated time in each frame's TIME); given the case's ``box``,
     the box's walls and edges beside it (box_geometry.py, written once: walls do not
@@ -40,17 +55,8 @@ class FrameWriter:
     def write(self, sample):
         self.series.append(sample.output_time, sample.snapshot, _frame_fields(sample))
 
-    def bookmark(self):
-        return [list(e) for e in self.series.entries]
 
-    def resume(self, bookmark):
-        self.series.resume(bookmark)
-
-    def close(self):
-        pass
-
-
-class ContactWriter:
+class ContactWriter(_SeriesWriter):
     """contacts.pvd: the touching pairs as line cells with overlap and normal force
     (contact_series.py), the force evaluated by ``forces`` (contact_forces.ContactForces)."""
 
@@ -65,15 +71,6 @@ class ContactWriter:
         chains = {"x": sample.snapshot["x"], "pairs": sample.contacts,
                   **self.forces.evaluate(sample.snapshot, sample.contacts)}
         self.series.append(sample.output_time, chains, _frame_fields(sample))
-
-    def bookmark(self):
-        return [list(e) for e in self.series.entries]
-
-    def resume(self, bookmark):
-        self.series.resume(bookmark)
-
-    def close(self):
-        pass
 
 
 class DiagnosticsWriter:
