@@ -197,26 +197,28 @@ def pack_with_liggghts(work: Path, dt: float, settle_steps: int) -> Path:
     return path
 
 
-def our_case(bed: Path, work: Path) -> Path:
-    """cases/mixed_sr2.toml, soaking the LIGGGHTS bed (preparation.file, types 1 and 2)."""
+def case_file(path: Path, preparation: dict) -> Path:
+    """cases/mixed_sr2.toml with ``preparation`` instead of its own, written to ``path``."""
     import tomli_w
 
     from taichi_dem._toml import tomllib
 
     case = tomllib.loads(CASE.read_text())
-    case["preparation"] = {"method": "explicit", "file": str(bed), "types": {"1": "fine", "2": "coarse"}}
-    path = work / "sr2_liggghts_bed.toml"
+    case["preparation"] = {"method": "explicit", **preparation}
     path.write_text(tomli_w.dumps(case))
     return path
+
+
+def our_case(bed: Path, work: Path) -> Path:
+    """The case soaking the LIGGGHTS bed (preparation.file, types 1 and 2)."""
+    return case_file(work / "sr2_liggghts_bed.toml", {"file": str(bed), "types": {"1": "fine", "2": "coarse"}})
 
 
 def csv_case(bed: Path, work: Path) -> Path:
     """The same case and spheres with the bed as a particle CSV (x, y, z, species,
     velocities, spins), for a baseline checkout that reads no LIGGGHTS data files."""
     import numpy as np
-    import tomli_w
 
-    from taichi_dem._toml import tomllib
     from taichi_dem.io.liggghts_data import read_data_file
     from taichi_dem.io.particles import write_particle_csv
 
@@ -224,11 +226,7 @@ def csv_case(bed: Path, work: Path) -> Path:
     csv_path = work / "settled.csv"
     write_particle_csv(csv_path, {"x": data.x, "species": np.where(data.type == 1, 0, 1), "v": data.v,
                                   "omega": data.omega}, ["fine", "coarse"])
-    case = tomllib.loads(CASE.read_text())
-    case["preparation"] = {"method": "explicit", "file": str(csv_path)}
-    path = work / "sr2_liggghts_bed_csv.toml"
-    path.write_text(tomli_w.dumps(case))
-    return path
+    return case_file(work / "sr2_liggghts_bed_csv.toml", {"file": str(csv_path)})
 
 
 def log_times(run_log: Path) -> dict:

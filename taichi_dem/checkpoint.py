@@ -26,12 +26,12 @@ uninterrupted run by round-off (test_step_paths.py measures how far).
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
 from .errors import UserError
+from .io.atomic import replacing
 
 CHECKPOINT_NAME = "checkpoint.npz"
 HOST_KEY = "__host__"
@@ -57,21 +57,13 @@ def device_fields(engine) -> dict:
 def write(folder: Path, engine, host: dict) -> Path:
     """Write the run's checkpoint atomically; returns its path."""
     path = Path(folder) / CHECKPOINT_NAME
-    tmp = path.with_name(path.name + ".tmp")
     arrays = {name: field.to_numpy() for name, field in device_fields(engine).items()}
     listed = _listed(arrays[LIST_COUNT], arrays[LISTS[0]].shape[1])
     for name in LISTS:
         arrays[name + LISTED] = arrays.pop(name)[listed]
     arrays[HOST_KEY] = np.frombuffer(json.dumps({"format": FORMAT, **host}, default=_plain).encode(), dtype=np.uint8)
-    try:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:  # a full disk: the previous checkpoint stays, the partial one goes
-        tmp.unlink(missing_ok=True)
-        raise OSError(exc.errno, exc.strerror, str(path)) from None
+    with replacing(path, durable=True) as fh:  # a full disk: the previous checkpoint stays, the partial one goes
+        np.savez(fh, **arrays)
     return path
 
 

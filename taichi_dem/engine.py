@@ -294,7 +294,7 @@ class Engine:
         pairs, _ = self.pairs()
         if len(pairs) == 0:
             return pairs
+        from .guard import pair_overlaps
+
         snapshot = snapshot if snapshot is not None else self.state.snapshot()
-        x, r = snapshot["x"], snapshot["radius"]
-        d = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
-        return pairs[d < r[pairs[:, 0]] + r[pairs[:, 1]]]
+        return pairs[pair_overlaps(snapshot, pairs) > 0]

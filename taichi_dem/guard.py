@@ -33,27 +33,35 @@ LARGEST_STABLE_FRACTION = 0.4
 ENERGY_GROWTH = 10.0
 
 
-def wall_overlaps(snapshot: dict, box) -> np.ndarray:
-    """Per sphere, the largest overlap with a wall the box has (m, <= 0 if none)."""
-    x, r = snapshot["x"], snapshot["radius"]
-    worst = np.full(len(r), -np.inf)
+def wall_gaps(snapshot: dict, box):
+    """Per wall the box has, each sphere centre's distance to it (m, negative beyond it)."""
+    x = snapshot["x"]
     for name in box.walls:
         axis = "xyz".index(name[0])
-        if name[1] == "-":
-            distance = x[:, axis] - box.lower[axis]
-        else:
-            distance = box.upper[axis] - x[:, axis]
+        yield x[:, axis] - box.lower[axis] if name[1] == "-" else box.upper[axis] - x[:, axis]
+
+
+def wall_overlaps(snapshot: dict, box) -> np.ndarray:
+    """Per sphere, the largest overlap with a wall the box has (m, <= 0 if none)."""
+    r = snapshot["radius"]
+    worst = np.full(len(r), -np.inf)
+    for distance in wall_gaps(snapshot, box):
         worst = np.maximum(worst, r - distance)
     return worst
+
+
+def pair_overlaps(snapshot: dict, pairs: np.ndarray) -> np.ndarray:
+    """(r_i + r_j) - |x_i - x_j| (m) of each pair (M, 2) of snapshot rows."""
+    x, r = snapshot["x"], snapshot["radius"]
+    i, j = pairs[:, 0], pairs[:, 1]
+    return r[i] + r[j] - np.linalg.norm(x[i] - x[j], axis=1)
 
 
 def measure(snapshot: dict, contacts: np.ndarray, box) -> dict:
     """Bed measures: kinetic energy, contact count, overlap ratios, height, top speed."""
     x, r = snapshot["x"], snapshot["radius"]
     if len(contacts):
-        i, j = contacts[:, 0], contacts[:, 1]
-        overlap = r[i] + r[j] - np.linalg.norm(x[i] - x[j], axis=1)
-        ratio = overlap / np.minimum(r[i], r[j])
+        ratio = pair_overlaps(snapshot, contacts) / np.minimum(r[contacts[:, 0]], r[contacts[:, 1]])
     else:
         ratio = np.zeros(0)
     walls = wall_overlaps(snapshot, box) / r

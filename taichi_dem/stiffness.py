@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .contact.model import parameter_tables
+from .guard import pair_overlaps, wall_gaps
 from .physics import hertz_tangent_stiffness
 
 
@@ -35,18 +36,16 @@ class StiffnessProbe:
     def frequency_bound(self, snapshot: dict, contacts: np.ndarray) -> float:
         """Upper bound (rad/s) on the bed's highest normal contact frequency now, from a
         snapshot (x, radius, mass, species) and its overlapping pairs (M, 2)."""
-        x, r, m, species = snapshot["x"], snapshot["radius"], snapshot["mass"], snapshot["species"]
+        r, m, species = snapshot["radius"], snapshot["mass"], snapshot["species"]
         if len(r) == 0:
             return 0.0
         load = np.zeros(len(r))
         if len(contacts):
             i, j = contacts[:, 0], contacts[:, 1]
-            overlap = np.maximum(r[i] + r[j] - np.linalg.norm(x[i] - x[j], axis=1), 0.0)
+            overlap = np.maximum(pair_overlaps(snapshot, contacts), 0.0)
             s = hertz_tangent_stiffness(self.pair_youngs[species[i], species[j]], r[i] * r[j] / (r[i] + r[j]), overlap)
             load += 2.0 * (np.bincount(i, s, len(r)) + np.bincount(j, s, len(r)))
         if self.wall_youngs is not None:
-            for name in self.box.walls:
-                axis = "xyz".index(name[0])
-                gap = x[:, axis] - self.box.lower[axis] if name[1] == "-" else self.box.upper[axis] - x[:, axis]
+            for gap in wall_gaps(snapshot, self.box):
                 load += hertz_tangent_stiffness(self.wall_youngs[species], r, np.maximum(r - gap, 0.0))
         return float(np.sqrt(np.max(load / m)))

@@ -15,6 +15,8 @@ Every failure is raised as an OSError naming the file the user asked for (not th
 """
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 from pathlib import Path
 
@@ -39,18 +41,44 @@ def _remove(path: Path) -> None:
         pass
 
 
-def write_file(path, data: bytes | str, durable: bool = False) -> None:
-    """Replace ``path`` with ``data`` (str is written as UTF-8) atomically.
-    ``durable``: flush to the disk before the rename (a power cut then leaves the old
-    file or the new one too; a kill never needs it)."""
+class _Descriptor(io.RawIOBase):
+    """A raw file over a descriptor whose writes go through :func:`_write_all`
+    (os.write), so that every byte of an atomic file takes one path to the disk."""
+
+    def __init__(self, fd: int):
+        self.fd = fd
+
+    def writable(self) -> bool:
+        return True
+
+    def seekable(self) -> bool:
+        return True
+
+    def write(self, data) -> int:
+        _write_all(self.fd, bytes(data))
+        return len(data)
+
+    def seek(self, offset: int, whence: int = os.SEEK_SET) -> int:
+        return os.lseek(self.fd, offset, whence)
+
+    def tell(self) -> int:
+        return os.lseek(self.fd, 0, os.SEEK_CUR)
+
+
+@contextlib.contextmanager
+def replacing(path, durable: bool = False):
+    """A binary file to write ``path``'s new content into: written to ``NAME.tmp`` and
+    renamed over ``path`` when the block ends, removed if it fails (also for content
+    too big to hold in memory first, such as a checkpoint).  ``durable``: flush to the
+    disk before the rename (a power cut then leaves the old file or the new one too; a
+    kill never needs it)."""
     path = Path(path)
-    if isinstance(data, str):
-        data = data.encode("utf-8")
     tmp = temporary_path(path)
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
         try:
-            _write_all(fd, data)
+            with io.BufferedWriter(_Descriptor(fd)) as fh:
+                yield fh
             if durable:
                 os.fsync(fd)
         finally:
@@ -59,6 +87,17 @@ def write_file(path, data: bytes | str, durable: bool = False) -> None:
     except OSError as exc:
         _remove(tmp)
         raise OSError(exc.errno, exc.strerror, str(path)) from None
+    except BaseException:
+        _remove(tmp)
+        raise
+
+
+def write_file(path, data: bytes | str, durable: bool = False) -> None:
+    """Replace ``path`` with ``data`` (str is written as UTF-8) atomically (:func:`replacing`)."""
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    with replacing(path, durable) as fh:
+        fh.write(data)
 
 
 class LineAppender:

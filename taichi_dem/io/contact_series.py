@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .vtk_series import _vtk, write_poly
+from .vtk_series import _vtk, add_array, poly_of_points, read_poly, write_poly
 
 CELL_ARRAYS = ("overlap", "normal_force")
 CONTACTS_PVD_NAME = "contacts.pvd"
@@ -24,12 +24,8 @@ def write_contact_frame(path: str | Path, chains: dict, field_data: dict | None 
     """Write ``chains``: ``x`` (N, 3) sphere centres, ``pairs`` (M, 2) 0-based rows of
     ``x`` and the CELL_ARRAYS (M,) per pair."""
     vtk, ns = _vtk()
-    x = np.ascontiguousarray(chains["x"], dtype=np.float64).reshape(-1, 3)
     pairs = np.ascontiguousarray(chains["pairs"], dtype=np.int64).reshape(-1, 2)
-    poly = vtk.vtkPolyData()
-    points = vtk.vtkPoints()
-    points.SetData(ns.numpy_to_vtk(x, deep=True))
-    poly.SetPoints(points)
+    poly = poly_of_points(chains["x"])
     lines = vtk.vtkCellArray()
     lines.SetData(ns.numpy_to_vtkIdTypeArray(np.arange(0, 2 * len(pairs) + 1, 2, dtype=np.int64), deep=True),
                   ns.numpy_to_vtkIdTypeArray(pairs.reshape(-1).copy(), deep=True))
@@ -38,25 +34,15 @@ def write_contact_frame(path: str | Path, chains: dict, field_data: dict | None 
         values = np.ascontiguousarray(chains[name], dtype=np.float64).reshape(-1)
         if len(values) != len(pairs):
             raise ValueError(f"{name} has {len(values)} values for {len(pairs)} pairs")
-        arr = ns.numpy_to_vtk(values, deep=True)
-        arr.SetName(name)
-        poly.GetCellData().AddArray(arr)
-    ids = ns.numpy_to_vtk(np.ascontiguousarray(pairs + 1), deep=True)
-    ids.SetName("id")
-    poly.GetCellData().AddArray(ids)
+        add_array(poly.GetCellData(), name, values)
+    add_array(poly.GetCellData(), "id", pairs + 1)
     write_poly(path, poly, field_data)
 
 
 def read_contact_frame(path: str | Path) -> dict:
     """A contact frame back to numpy: ``x``, ``pairs`` (0-based) and the cell arrays."""
-    vtk, ns = _vtk()
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"contact frame {path} does not exist")
-    reader = vtk.vtkXMLPolyDataReader()
-    reader.SetFileName(str(path))
-    reader.Update()
-    poly = reader.GetOutput()
+    _, ns = _vtk()
+    poly = read_poly(path, "contact frame")
     connectivity = ns.vtk_to_numpy(poly.GetLines().GetConnectivityArray())
     out = {"x": ns.vtk_to_numpy(poly.GetPoints().GetData()).astype(np.float64),
            "pairs": connectivity.reshape(-1, 2).astype(np.int64)}

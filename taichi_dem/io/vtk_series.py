@@ -43,17 +43,43 @@ def _vtk():
     return vtk, numpy_support
 
 
+def poly_of_points(x) -> "vtk.vtkPolyData":
+    """A vtkPolyData whose points are ``x`` (N, 3), no cells yet."""
+    vtk, ns = _vtk()
+    poly = vtk.vtkPolyData()
+    points = vtk.vtkPoints()
+    points.SetData(ns.numpy_to_vtk(np.ascontiguousarray(x, dtype=np.float64).reshape(-1, 3), deep=True))
+    poly.SetPoints(points)
+    return poly
+
+
+def add_array(data, name: str, values) -> None:
+    """Add ``values`` (numpy, one row per tuple) to ``data`` (point, cell or field data) as ``name``."""
+    _, ns = _vtk()
+    arr = ns.numpy_to_vtk(np.ascontiguousarray(values), deep=True)
+    arr.SetName(name)
+    data.AddArray(arr)
+
+
+def read_poly(path: str | Path, what: str) -> "vtk.vtkPolyData":
+    """The vtkPolyData of a ``.vtp``; a missing file is a FileNotFoundError naming ``what``."""
+    vtk, _ = _vtk()
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} {path} does not exist")
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    return reader.GetOutput()
+
+
 def write_frame(path: str | Path, snapshot: dict, field_data: dict | None = None) -> None:
     """Write one frame.  ``snapshot`` holds ``x`` (N,3) and the arrays of POINT_ARRAYS
     (``type`` defaults to species + 1, ``f`` to zeros); ``field_data``: name -> number
     (``TIME``, ``STEP``)."""
     vtk, ns = _vtk()
-    x = np.ascontiguousarray(snapshot["x"], dtype=np.float64)
-    n = len(x)
-    poly = vtk.vtkPolyData()
-    points = vtk.vtkPoints()
-    points.SetData(ns.numpy_to_vtk(x, deep=True))
-    poly.SetPoints(points)
+    n = len(snapshot["x"])
+    poly = poly_of_points(snapshot["x"])
     # One vertex cell per point: connectivity 0..n-1, offsets 0..n.
     cells = vtk.vtkCellArray()
     offsets = ns.numpy_to_vtkIdTypeArray(np.arange(n + 1, dtype=np.int64), deep=True)
@@ -67,9 +93,7 @@ def write_frame(path: str | Path, snapshot: dict, field_data: dict | None = None
         values = np.ascontiguousarray(data[name], dtype=dtype)
         if comps == 3:
             values = values.reshape(n, 3)
-        arr = ns.numpy_to_vtk(values, deep=True)
-        arr.SetName(name)
-        poly.GetPointData().AddArray(arr)
+        add_array(poly.GetPointData(), name, values)
     write_poly(path, poly, field_data)
 
 
@@ -77,11 +101,9 @@ def write_poly(path: str | Path, poly, field_data: dict | None = None) -> None:
     """Write a vtkPolyData as a ``.vtp`` (appended, zlib level 1), with ``field_data``
     (name -> number) as one-value field arrays; whole or not at all: a kill or a full
     disk never leaves a part of a frame (atomic.write_file)."""
-    vtk, ns = _vtk()
+    vtk, _ = _vtk()
     for name, value in (field_data or {}).items():
-        arr = ns.numpy_to_vtk(np.array([value], dtype=np.float64), deep=True)
-        arr.SetName(name)
-        poly.GetFieldData().AddArray(arr)
+        add_array(poly.GetFieldData(), name, np.array([value], dtype=np.float64))
     writer = vtk.vtkXMLPolyDataWriter()
     writer.WriteToOutputStringOn()  # encoded in memory, then written whole (atomic.write_file)
     writer.SetInputData(poly)
@@ -97,14 +119,8 @@ def write_poly(path: str | Path, poly, field_data: dict | None = None) -> None:
 def read_frame(path: str | Path) -> dict:
     """Read a frame written by :func:`write_frame` (or any ``.vtp`` with those arrays)
     back to numpy: ``x`` plus every point-data array present."""
-    vtk, ns = _vtk()
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"frame file {path} does not exist")
-    reader = vtk.vtkXMLPolyDataReader()
-    reader.SetFileName(str(path))
-    reader.Update()
-    poly = reader.GetOutput()
+    _, ns = _vtk()
+    poly = read_poly(path, "frame file")
     if poly is None or poly.GetPoints() is None:
         raise ValueError(f"{path} holds no points: not a particle frame")
     out = {"x": ns.vtk_to_numpy(poly.GetPoints().GetData()).astype(np.float64)}
@@ -117,11 +133,7 @@ def read_frame(path: str | Path) -> dict:
 
 def read_field_data(path: str | Path) -> dict[str, float]:
     """The one-value field arrays of a ``.vtp`` (``TIME``, ``STEP``), name -> number."""
-    vtk, ns = _vtk()
-    reader = vtk.vtkXMLPolyDataReader()
-    reader.SetFileName(str(path))
-    reader.Update()
-    fd = reader.GetOutput().GetFieldData()
+    fd = read_poly(path, "frame file").GetFieldData()
     out = {}
     for k in range(fd.GetNumberOfArrays()):
         arr = fd.GetArray(k)
