@@ -159,7 +159,7 @@ def run_benchmark(bed: str, steps: int, mode: str = "auto", arch: str = "cpu", t
     return {
         "bed": bed, "overrides": overrides, "spheres": n, "mode": engine.mode, "grid": engine.grid_layout, "arch": arch,
         "precision": case.execution.precision,
-        "threads": threads, "steps": steps, "dt": sim.dt, "wall_s": total,
+        "threads": threads, "workers": engine.workers, "steps": steps, "dt": sim.dt, "wall_s": total,
         "us_per_step": total / steps * 1e6, "particle_steps_per_s": n * steps / total,
         "ns_per_particle_step": total / (n * steps) * 1e9,
         "rebuilds": rebuilds, "listed_pairs": pairs, "contacts": contacts,

@@ -209,6 +209,9 @@ class ExecutionSettings:
     # to two CPU threads, else parallel above parallel_above spheres (GPU: parallel).
     mode: str = field(default="auto", metadata={"choices": EXECUTIONS})
     parallel_above: int = field(default=20000, metadata={"check": _check(_within(1, INT32_MAX), "a sphere count in [1, 2^31 - 1]")})
+    # Workers of the fused step, one CPU thread each, splitting every pass by slots
+    # (step.py, "team"): 0 = every thread of the pool (all cores unless --threads).
+    workers: int = field(default=0, metadata={"check": _check(_within(0, 1024), "a worker count in [0, 1024] (0 = every thread)")})
     # Longest stretch of steps run by one launch in fused mode.
     steps_per_launch: int = field(default=500, metadata={"check": _check(_within(1, INT32_MAX), "a step count in [1, 2^31 - 1]")})
     # Renumber the spheres in cell order every sort_interval steps, so that neighbours

@@ -3,12 +3,15 @@ the fused or the parallel launcher (step.py).
 
 The step, in order:
     grow_species -> half_kick -> drift -> grow -> record_skin_use -> check_runaway ->
-    reset_loads -> wall_forces -> rebuild_if_due -> pair_forces -> half_kick
+    reset_loads -> wall_forces -> rebuild_if_due -> pair_forces ->
+    collect_partner_loads -> half_kick
 and the loads of a given state (``load_phases``): rebuild -> reset_loads ->
-wall_forces -> pair_forces, with dt = 0 (springs are not advanced).
+wall_forces -> pair_forces -> collect_partner_loads, with dt = 0 (springs are not
+advanced).
 
-``fused`` runs many steps in one kernel launch on one thread: at a few thousand
-spheres a launch costs more than the physics.  ``parallel`` launches one parallel
+``fused`` runs many steps in one kernel launch, on one thread or on a team of
+workers, one thread each (``execution.workers``; step.py): at a few thousand spheres
+a launch costs more than the physics.  ``parallel`` launches one parallel
 kernel per run of phases each step, which pays at large N on many threads and on a
 GPU.  ``auto`` picks fused on up to two CPU threads and by sphere count
 (``execution.parallel_above``) on more (choose_mode).
@@ -25,6 +28,7 @@ from .contact import geometry, history
 from .contact.model import ContactModel
 from .fields import FieldAllocator
 from .grid import NeighbourGrid
+from .partner_loads import PartnerLoads
 from .runaway import RunawayCheck
 from .runtime import cpu_threads
 from .state import ParticleState
@@ -52,6 +56,19 @@ def choose_mode(case: Case, count: int, arch: str = "cpu", threads: int | None =
     return mode
 
 
+def team_size(case: Case, mode: str, arch: str = "cpu", threads: int = 1) -> int:
+    """Workers of the fused step: execution.workers, where 0 (auto) means every thread
+    of the pool; never more than the pool's threads (a team's barrier would wait for
+    a worker that has no thread) nor the cores this process may use; 1 off the fused
+    CPU step."""
+    if mode != "fused" or arch != "cpu":
+        return 1
+    from .arguments import usable_cores
+
+    wanted = case.execution.workers or threads
+    return max(1, min(wanted, threads, usable_cores()))
+
+
 def sorting_on(case: Case, count: int) -> bool:
     """Spatial sorting: auto turns it on from execution.sort_above spheres, where the
     bed no longer fits in cache (BENCHMARKS.md)."""
@@ -72,9 +89,11 @@ class Engine:
         # by the threads of the pool this process runs (a thread count asked for after
         # Taichi started would not change it)
         self.mode = choose_mode(case, count, arch, cpu_threads())
+        self.workers = team_size(case, self.mode, arch, cpu_threads())
         self.capacity = capacity or capacity_for(case)
         self.fields = FieldAllocator()
         self.state = ParticleState(count, self.fields)
+        self.partner_loads = PartnerLoads(self.state, self.workers, self.fields)
         self.contact = ContactModel(case, self.fields)
         self.walls = Walls(case.box, self.contact, self.state, self.fields, listed=case.contact.skip_far_walls)
         self.grid = NeighbourGrid(self.state, self.fields, self.capacity, case.contact.skin_fraction,
@@ -88,8 +107,9 @@ class Engine:
         self.steps_since_sort = case.execution.sort_interval  # sort before the first step
         # What the pair loop reads once of sphere i for all its listed pairs.
         self.Sphere = ti.types.struct(x=ti.types.vector(3, float), radius=float, species=ti.i32)
-        self.stepper = Launcher(self.state, self.step_phases(), self.halted, self.fields)
-        self.loader = Launcher(self.state, self.load_phases(), self.halted, self.fields, counts_steps=False)
+        self.stepper = Launcher(self.state, self.step_phases(), self.halted, self.fields, workers=self.workers)
+        self.loader = Launcher(self.state, self.load_phases(), self.halted, self.fields, counts_steps=False,
+                               workers=self.workers)
         self.fields.finalize()
         for part in (self.state, self.contact, self.walls, self.grid, self.swelling, self.runaway):
             part.initialise()
@@ -116,6 +136,7 @@ class Engine:
                 Phase("wall_forces", LOCAL, self.wall_forces),
                 Group("rebuild_if_due", self.rebuild(), self.grid.rebuild_due),
                 Phase("pair_forces", EACH, self.pair_forces),
+                Phase("collect_partner_loads", LOCAL, self.collect_partner_loads),
                 Phase("half_kick", LOCAL, self.half_kick))
 
     def load_phases(self) -> tuple:
@@ -124,7 +145,8 @@ class Engine:
         return (Group("rebuild", self.rebuild()),
                 Phase("reset_loads", LOCAL, self.reset_loads),
                 Phase("wall_forces", LOCAL, self.wall_forces),
-                Phase("pair_forces", EACH, self.pair_forces))
+                Phase("pair_forces", EACH, self.pair_forces),
+                Phase("collect_partner_loads", LOCAL, self.collect_partner_loads))
 
     # ------------------------------------------------------------ phases
     @ti.func
@@ -185,11 +207,31 @@ class Engine:
                 spring, clock.dt)
             new_spring = advanced
             torque_dir = -n.cross(f_t)
-            self.state.force[i] += force
-            self.state.torque[i] += arm_i * torque_dir
-            self.state.force[j] -= force
-            self.state.torque[j] += arm_j * torque_dir
+            self.add_load(i, force, arm_i * torque_dir, clock)
+            self.add_load(j, -force, arm_j * torque_dir, clock)
         return new_spring
+
+    @ti.func
+    def add_load(self, k, force, torque, clock):
+        """A contact's force and torque on slot k.  On a team: plain stores where slot
+        k is this worker's (a listed partner j > i is, below the worker's last slot),
+        else held for k's owner (partner_loads).  Off a team: +=, which is atomic on a
+        parallel launch (another thread's pair may share k) and a plain add in the
+        fused one."""
+        if clock.team > 1:
+            if k < clock.hi:
+                self.state.force[k] = self.state.force[k] + force
+                self.state.torque[k] = self.state.torque[k] + torque
+            else:
+                self.partner_loads.add(clock.worker, k, force, torque)
+        else:
+            self.state.force[k] += force
+            self.state.torque[k] += torque
+
+    @ti.func
+    def collect_partner_loads(self, i, clock):
+        if clock.team > 1:
+            self.partner_loads.collect(i)
 
     # ------------------------------------------------------------ host API
     def compute_loads(self) -> None:
@@ -226,7 +268,7 @@ class Engine:
         """``steps`` steps of a launcher's list in this engine's mode; raises when a
         neighbour list overflowed."""
         if self.mode == "fused":
-            launcher.fused(steps, soak_start, dt, int(swelling_on))
+            launcher.run_fused(steps, soak_start, dt, swelling_on)
         else:
             launcher.parallel(steps, soak_start, dt, swelling_on)
         self.grid.raise_on_overflow()
@@ -276,6 +318,7 @@ class Engine:
     def _forget_contacts(self) -> None:
         self.grid.invalidate()
         self.walls.forget()
+        self.partner_loads.clear()
 
     def pairs(self) -> tuple[np.ndarray, np.ndarray]:
         """The listed pairs as (M, 2) 0-based ids (first < second) and each pair's

@@ -210,7 +210,8 @@ class NeighbourGrid:
         used = (self.state.x[i] - self.x_at_build[i]).norm() + (self.state.radius[i] - self.r_at_build[i])
         if not (used == used):
             used = 1e300  # NaN: force a rebuild; the guard reports it
-        ti.atomic_max(self.skin_used[None], used)
+        if used > self.skin_used[None]:  # rarely: the team's workers share this scalar
+            ti.atomic_max(self.skin_used[None], used)
 
     @ti.func
     def overflowed(self) -> ti.i32:

@@ -23,11 +23,13 @@ def sphere_inertia(mass, radius):
 @ti.func
 def half_kick(state: ti.template(), i, dt):
     """v += dt/2 F/m and omega += dt/2 T/I for sphere i."""
-    state.v[i] += 0.5 * dt * state.force[i] / state.mass[i]
-    state.omega[i] += 0.5 * dt * state.torque[i] / state.inertia[i]
+    # plain stores, not +=: slot i is this thread's alone, and a += on a field is
+    # atomic inside a team's parallel loop (step.py)
+    state.v[i] = state.v[i] + 0.5 * dt * state.force[i] / state.mass[i]
+    state.omega[i] = state.omega[i] + 0.5 * dt * state.torque[i] / state.inertia[i]
 
 
 @ti.func
 def drift(state: ti.template(), i, dt):
     """x += dt v for sphere i."""
-    state.x[i] += dt * state.v[i]
+    state.x[i] = state.x[i] + dt * state.v[i]

@@ -218,7 +218,8 @@ class Simulation:
             "analysis": {"fine": case.species[by_size[0]].name, "coarse": case.species[by_size[-1]].name,
                          "cell_size": case.final_radius_max()},
             "time": {"dt": self.dt, "end": case.time.soak, "output_interval": case.time.output_interval},
-            "engine": {"arch": self.arch, "mode": self.engine.mode, "precision": case.execution.precision},
+            "engine": {"arch": self.arch, "mode": self.engine.mode, "precision": case.execution.precision,
+                       "threads": cpu_threads(), "workers": self.engine.workers},
             "frames": frames,
         }
 
@@ -309,7 +310,7 @@ class Simulation:
     def checkpoint_host_state(self) -> dict:
         """What a checkpoint holds besides the device fields (checkpoint.py)."""
         return {"case": self.case.to_dict(), "arch": self.arch, "precision": self.case.execution.precision,
-                "mode": self.engine.mode, "threads": cpu_threads(), "time": self.time, "step_count": self.step_count,
+                "mode": self.engine.mode, "threads": cpu_threads(), "workers": self.engine.workers, "time": self.time, "step_count": self.step_count,
                 "dt": self.dt, "preparation_time": self.preparation_time, "rng": self.rng.bit_generator.state,
                 "steps_since_sort": self.engine.steps_since_sort, "stiffness": self.stiffness, "position": dataclasses.asdict(self.position),
                 "operations": [type(op).__name__ for op in self.operations],
@@ -334,11 +335,13 @@ class Simulation:
             raise UserError(f"the checkpoint in {out} is of another case: {', '.join(differ[:8])} differ; give the "
                             "case the run was started with, or run it again with --overwrite")
         mine = {"arch": self.arch, "precision": self.case.execution.precision, "mode": self.engine.mode,
-                "threads": cpu_threads()}
+                "threads": cpu_threads(), "workers": self.engine.workers}
         for key, value in mine.items():
-            if host[key] != value:
-                raise UserError(f"the checkpoint in {out} was written with {key} {host[key]}, this run has {value}: "
-                                f"resume with the same {key} (--arch / --threads / execution.mode) for results equal "
+            written = host.get(key, 1)  # (checkpoints before teams: one worker)
+            if written != value:
+                raise UserError(f"the checkpoint in {out} was written with {key} {written}, this run has {value}: "
+                                f"resume with the same {key} (--arch / --threads / execution.mode / "
+                                "execution.workers) for results equal "
                                 "to an uninterrupted run")
         checkpoint.restore(self.engine, arrays)
         self.time, self.step_count, self.dt = host["time"], host["step_count"], host["dt"]

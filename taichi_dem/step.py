@@ -17,12 +17,19 @@ whether swelling is on.  Step s of a launch (s = 1, 2, ...) runs at soaking time
 t = soak_start + (steps_done + s) dt, ``steps_done`` counted on the device.
 
 Two launchers, built from the same list:
-- ``fused``: every step of a launch inside one kernel, on one thread.  A step's
+- ``fused``: every step of a launch inside one kernel.  A step's
   trailing LOCAL run (the closing half kick) is merged into the next step's first
   LOCAL pass, where it runs for each sphere just before that step's opening phases:
   the same work in the same order, one pass over the spheres fewer.  The ONCE phases
   that lead a step must therefore touch no sphere.  After the last step of the launch
   the closing run follows on its own.
+  On one worker the whole launch runs on one thread.  On a team of W workers (one
+  thread each, ``team``) worker w takes slots [w n / W, (w + 1) n / W) of every LOCAL
+  and EACH pass, worker 0 alone runs the ONCE and IN_ORDER phases, and all wait at a
+  barrier after each of them and after every decision they must take alike (a
+  group's guard, a halt), so that a pass reads only what the passes before it wrote.
+  The clock tells a phase its worker's slots (lo, hi) and the team's size, for what
+  a phase writes outside its own slot (the pair loop's partner, engine.py).
 - ``parallel``: one kernel per run of phases (its leading ONCE phases, then one
   parallel loop); a group's guard is read on the host once per step, so that a step
   without a rebuild launches no rebuild kernels.
@@ -33,6 +40,11 @@ from typing import NamedTuple
 import taichi as ti
 
 ONCE, LOCAL, EACH, IN_ORDER = "once", "local", "each", "in_order"
+
+# Taichi's CPU backend hands each thread at least 512 iterations of a parallel loop
+# (BENCHMARKS.md, "What Taichi's CPU backend allows"): a loop of W blocks of 512 runs
+# one block on each of W threads, so that worker w starts at iteration w * TEAM_BLOCK.
+TEAM_BLOCK = 512
 
 
 @ti.func
@@ -104,13 +116,19 @@ class Launcher:
     owns the step count its clock reads (``steps_done``, advanced per step when
     ``counts_steps``), placed by ``alloc`` (a FieldAllocator) when given."""
 
-    def __init__(self, state, steps, halted, alloc=None, counts_steps: bool = True):
+    def __init__(self, state, steps, halted, alloc=None, counts_steps: bool = True, workers: int = 1):
         self.state = state
         self.steps = tuple(steps)
         self.halted = halted
-        self.steps_done = alloc.field(ti.i32) if alloc is not None else ti.field(ti.i32, ())
+        scalar = (lambda: alloc.field(ti.i32)) if alloc is not None else (lambda: ti.field(ti.i32, ()))
+        self.steps_done = scalar()
         self.counts_steps = counts_steps
-        self.Clock = ti.types.struct(t=float, dt=float, swelling=ti.i32)
+        self.workers = int(workers)
+        # The team's barrier: arrivals since the launch began (reset by the host).
+        self.arrivals = scalar() if self.workers > 1 else None
+        # lo, hi: the worker's slots; team: the workers of this launch (1 off a team).
+        self.Clock = ti.types.struct(t=float, dt=float, swelling=ti.i32, lo=ti.i32, hi=ti.i32, worker=ti.i32,
+                                     team=ti.i32)
         # The trailing LOCAL run, merged by the fused launcher into the next step.
         tail = []
         for item in reversed(self.steps):
@@ -138,13 +156,32 @@ class Launcher:
 
     @ti.func
     def clock(self, soak_start, dt, swelling):
-        return self.Clock(t=soak_start + (self.steps_done[None] + 1) * dt, dt=dt, swelling=swelling)
+        """The clock of the next step, for a launch on one worker (every slot its own)."""
+        return self.Clock(t=soak_start + (self.steps_done[None] + 1) * dt, dt=dt, swelling=swelling,
+                          lo=0, hi=self.state.active[None], worker=0, team=1)
+
+    @ti.func
+    def worker_clock(self, t, dt, swelling, lo, hi, w):
+        return self.Clock(t=t, dt=dt, swelling=swelling, lo=lo, hi=hi, worker=w, team=self.workers)
+
+    @ti.func
+    def sync(self, passed):
+        """The team's barrier: wait until every worker has arrived here; ``passed``
+        counts the barriers this worker passed in this launch (returned plus one).
+        Nothing on one worker.  Taichi's atomics are sequentially consistent, so what a
+        worker wrote before it arrived is seen by every worker after the barrier."""
+        if ti.static(self.workers > 1):
+            ti.atomic_add(self.arrivals[None], 1)
+            goal = (passed + 1) * self.workers
+            while ti.atomic_or(self.arrivals[None], 0) < goal:
+                pass
+        return passed + 1
 
     # ------------------------------------------------------------ fused
     @ti.func
     def serial_pass(self, phases: ti.template(), merged: ti.template(), merge_due, clock):
-        """One pass over the active spheres: ``merged`` (when merge_due), then phases."""
-        for i in range(self.state.active[None]):
+        """One pass over the clock's slots: ``merged`` (when merge_due), then phases."""
+        for i in range(clock.lo, clock.hi):
             if ti.static(len(merged) > 0):
                 if merge_due:
                     for phase in ti.static(merged):
@@ -155,49 +192,105 @@ class Launcher:
                     phase.run(i, clock)
 
     @ti.func
-    def serial_entries(self, entries: ti.template(), clock):
-        for e in ti.static(entries):
-            if ti.static(e[0] == "once"):
-                if e[1].when():
-                    e[1].run(clock)
-            else:
-                self.serial_pass(e[1], (), 0, clock)
+    def whole(self, clock):
+        """The clock of a phase that worker 0 runs over every slot (ONCE, IN_ORDER)."""
+        return self.worker_clock(clock.t, clock.dt, clock.swelling, 0, self.state.active[None], clock.worker)
 
     @ti.func
-    def fused_step(self, clock, merge_due):
-        """One step on one thread; the previous step's tail runs in the first pass."""
+    def run_once(self, phase: ti.template(), clock, passed):
+        if clock.worker == 0:
+            if phase.when():
+                phase.run(self.whole(clock))
+        return self.sync(passed)
+
+    @ti.func
+    def run_pass(self, phases: ti.template(), merged: ti.template(), merge_due, clock, passed):
+        if ti.static(phases[0].kind == IN_ORDER):
+            if clock.worker == 0:
+                self.serial_pass(phases, merged, merge_due, self.whole(clock))
+        else:
+            self.serial_pass(phases, merged, merge_due, clock)
+        return self.sync(passed)
+
+    @ti.func
+    def serial_entries(self, entries: ti.template(), clock, passed):
+        for e in ti.static(entries):
+            if ti.static(e[0] == "once"):
+                passed = self.run_once(e[1], clock, passed)
+            else:
+                passed = self.run_pass(e[1], (), 0, clock, passed)
+        return passed
+
+    @ti.func
+    def fused_step(self, clock, merge_due, passed):
+        """One step of a fused launch (on one worker, or one worker's share of it);
+        the previous step's tail runs in the first pass.  Returns ``passed``."""
         going = 1
         for k in ti.static(range(len(self.fused_plan))):
             e = ti.static(self.fused_plan[k])
             if going:
                 if ti.static(e[0] == "group"):
-                    if e[1].when():
-                        self.serial_entries(e[2], clock)
-                        going = 1 - self.halted()
+                    due = e[1].when()
+                    passed = self.sync(passed)  # every worker has read the guard
+                    if due:
+                        passed = self.serial_entries(e[2], clock, passed)
+                        going = 1 - self.halted()  # no phase writes a halt before the next barrier
                 elif ti.static(e[0] == "once"):
-                    if e[1].when():
-                        e[1].run(clock)
+                    passed = self.run_once(e[1], clock, passed)
                 elif ti.static(k == self.merge_at):
-                    self.serial_pass(e[1], self.tail, merge_due, clock)
+                    passed = self.run_pass(e[1], self.tail, merge_due, clock, passed)
                 else:
-                    self.serial_pass(e[1], (), 0, clock)
+                    passed = self.run_pass(e[1], (), 0, clock, passed)
+        return passed
 
     @ti.kernel
     def fused(self, steps: ti.i32, soak_start: float, dt: float, swelling: ti.i32):
         """Up to ``steps`` steps in one launch, on one thread (module docstring)."""
+        ti.static_assert(self.workers == 1, "a team launches with run_fused")
         ti.loop_config(serialize=True)
         for _ in range(1):
-            for s in range(steps):
-                if not self.halted():
-                    self.fused_step(self.clock(soak_start, dt, swelling), s > 0)
-                    if ti.static(self.counts_steps):
-                        if not self.halted():
-                            self.steps_done[None] += 1
-            if ti.static(len(self.tail) > 0):
-                if steps > 0 and not self.halted():
-                    # the last step's closing run; its clock is the step's own
-                    clock = self.Clock(t=soak_start + self.steps_done[None] * dt, dt=dt, swelling=swelling)
-                    self.serial_entries(self.tail_plan, clock)
+            self.fused_worker(0, steps, soak_start, dt, swelling)
+
+    @ti.kernel
+    def team(self, steps: ti.i32, soak_start: float, dt: float, swelling: ti.i32):
+        """Up to ``steps`` steps in one launch, on a team of ``workers`` threads (module
+        docstring); the host resets ``arrivals`` before (run_fused)."""
+        for k in range(self.workers * TEAM_BLOCK):
+            if k % TEAM_BLOCK == 0:
+                self.fused_worker(k // TEAM_BLOCK, steps, soak_start, dt, swelling)
+
+    def run_fused(self, steps: int, soak_start: float, dt: float, swelling: bool) -> None:
+        """A fused launch: on one thread, or on the team."""
+        if self.workers == 1:
+            self.fused(steps, soak_start, dt, int(swelling))
+        else:
+            self.arrivals[None] = 0
+            self.team(steps, soak_start, dt, int(swelling))
+
+    @ti.func
+    def fused_worker(self, w, steps, soak_start, dt, swelling):
+        """Worker w's share of a fused launch: slots [w n / W, (w + 1) n / W)."""
+        n = self.state.active[None]
+        lo = n * w // self.workers
+        hi = n * (w + 1) // self.workers
+        passed = 0
+        for s in range(steps):
+            stop = self.halted()
+            passed = self.sync(passed)  # every worker has read the halt
+            if stop:
+                break
+            clock = self.worker_clock(soak_start + (self.steps_done[None] + 1) * dt, dt, swelling, lo, hi, w)
+            passed = self.fused_step(clock, s > 0, passed)
+            if ti.static(self.counts_steps):
+                if w == 0 and not self.halted():
+                    self.steps_done[None] += 1
+        if ti.static(len(self.tail) > 0):
+            stop = self.halted()
+            passed = self.sync(passed)  # the step count is the last step's
+            if steps > 0 and not stop:
+                # the last step's closing run; its clock is the step's own
+                clock = self.worker_clock(soak_start + self.steps_done[None] * dt, dt, swelling, lo, hi, w)
+                passed = self.serial_entries(self.tail_plan, clock, passed)
 
     # ------------------------------------------------------------ parallel
     def kernel_run(self, unit: int, part: int) -> tuple:

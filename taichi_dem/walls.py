@@ -77,8 +77,9 @@ class Walls:
                         overlap, n, self.state.v[i], self.state.omega[i], ti.Vector([0.0, 0.0, 0.0]), pair,
                         self.springs[i, slot], dt)
                     self.springs[i, slot] = spring
-                    self.state.force[i] += force
-                    self.state.torque[i] += -arm_i * n.cross(f_t)
+                    # plain stores: slot i is this thread's (integrator.half_kick)
+                    self.state.force[i] = self.state.force[i] + force
+                    self.state.torque[i] = self.state.torque[i] - arm_i * n.cross(f_t)
                 else:
                     self.springs[i, slot] = history.separated_spring()
 

@@ -1,17 +1,20 @@
-"""The two launchers of the one step list (step.py, engine.py) against each other.
+"""The paths of the one step list (step.py, engine.py) against each other: the fused
+launcher on one worker, the fused launcher on a team of two workers, and the parallel
+launcher.
 
-A swelling bed of 300 spheres (two sizes, six walls, gravity) is soaked on the fused
-path and on the parallel one, on a dense grid (renumbered in cell order at every
-build) and on a hashed grid with host-side spatial sorting, and compared sphere by
+A swelling bed of 300 spheres (two sizes, six walls, gravity) is soaked on each path,
+on a dense grid (renumbered in cell order at every build) and on a hashed grid with
+host-side spatial sorting, and compared with the fused path on one worker sphere by
 sphere (positions, velocities, spins) and pair by pair (listed pairs and springs).
 
-Until the first contacts the two are bit-identical (checked at 10 steps).  After
-that they differ by round-off only: the two launchers compile the same phases into
+Until the first contacts the paths are bit-identical (checked at 10 steps).  After
+that they differ by round-off only: the launchers compile the same phases into
 different kernels (one loop over many steps against one kernel per run of phases),
 and Taichi compiles with fast math, so the compiler may contract and order the
 floating-point operations of the contact law differently in each; on more threads,
 and on a GPU, the parallel pair loop's atomic additions also sum in the order the
-threads reach them.  Contacts amplify the last-bit differences.  Measured on this bed,
+threads reach them; on a team, a sphere takes the loads of its pairs listed by
+another worker after its own (partner_loads.py).  Contacts amplify the last-bit differences.  Measured on this bed,
 after 300 steps: positions 0.8-1.9e-11 radii, velocities 2-5e-11 of the largest
 speed, spins 1.4e-11 of the largest spin, springs 2e-9 of the largest spring, the same
 pairs listed and the same 97 rebuilds; the differences grow about 100x per 300 steps
@@ -24,13 +27,17 @@ import pytest
 
 import taichi_dem
 from builders import SAP, WALL
+from taichi_dem.runtime import cpu_threads
 from taichi_dem.packing import random_positions
 
 SPHERES = 300
 STEPS = 300
 
 
-def swelling_bed(mode: str, grid: str) -> dict:
+PATHS = {"fused": ("fused", 1), "team": ("fused", 2), "parallel": ("parallel", 1)}
+
+
+def swelling_bed(mode: str, grid: str, workers: int = 1) -> dict:
     rng = np.random.default_rng(5)
     radius = np.where(np.arange(SPHERES) % 5 == 0, 3e-3, 2e-3)
     x = random_positions(radius, [0, 0, 0], [0.04, 0.04, 0.06], rng)
@@ -43,7 +50,8 @@ def swelling_bed(mode: str, grid: str) -> dict:
             "preparation": {"method": "explicit", "particles": particles},
             "time": {"soak": 1.0}, "output": {"renders": False, "plots": False},
             "contact": {"grid": grid},
-            "execution": {"mode": mode, "spatial_sort": "on" if grid == "hashed" else "auto", "sort_interval": 50}}
+            "execution": {"mode": mode, "workers": workers, "spatial_sort": "on" if grid == "hashed" else "auto",
+                          "sort_interval": 50}}
 
 
 def state_of(sim) -> dict:
@@ -57,30 +65,40 @@ def state_of(sim) -> dict:
 
 @pytest.fixture(scope="module", params=["dense", "hashed"])
 def both_paths(request):
-    sims = {m: taichi_dem.Simulation(taichi_dem.load_case(swelling_bed(m, request.param))) for m in ("fused", "parallel")}
-    for sim in sims.values():
-        assert sim.engine.mode in sims and sim.engine.grid_layout == request.param
+    """Each path's state at 10 and at 300 steps; "team" runs on min(2, the pool's
+    threads) workers (one on a one-core machine, where its tests skip)."""
+    sims = {}
+    for path, (mode, workers) in PATHS.items():
+        sims[path] = taichi_dem.Simulation(taichi_dem.load_case(swelling_bed(mode, request.param, workers)))
+        engine = sims[path].engine
+        assert engine.mode == mode and engine.grid_layout == request.param
+        assert engine.workers == min(workers, cpu_threads())
     early = {}
     for mode, sim in sims.items():
         sim.step(10)
         early[mode] = state_of(sim)
         sim.step(STEPS - 10)
     late = {mode: state_of(sim) for mode, sim in sims.items()}
+    late["team"]["handed_over"] = handed_over(sims["team"].engine)
     for sim in sims.values():
         sim.close()
     return early, late
 
 
-def test_the_paths_are_bit_identical_before_the_first_contacts(both_paths):
+@pytest.mark.parametrize("path", ["team", "parallel"])
+def test_the_paths_are_bit_identical_before_the_first_contacts(both_paths, path):
+    skip_a_team_of_one(path)
     early, _ = both_paths
-    fused, parallel = early["fused"], early["parallel"]
+    fused, parallel = early["fused"], early[path]
     for key in ("x", "v", "omega", "radius", "mass"):
         np.testing.assert_array_equal(fused[key], parallel[key], err_msg=key)
 
 
-def test_the_paths_agree_to_round_off_through_contacts_rebuilds_and_renumbering(both_paths):
+@pytest.mark.parametrize("path", ["team", "parallel"])
+def test_the_paths_agree_to_round_off_through_contacts_rebuilds_and_renumbering(both_paths, path):
+    skip_a_team_of_one(path)
     _, late = both_paths
-    fused, parallel = late["fused"], late["parallel"]
+    fused, parallel = late["fused"], late[path]
     assert fused["rebuilds"] == parallel["rebuilds"] > 20  # the swelling used the skin up many times
     assert len(fused["pairs"]) > 1000 and len(taichi_dem_contacts(fused)) > 300
     np.testing.assert_array_equal(fused["radius"], parallel["radius"])
@@ -90,6 +108,28 @@ def test_the_paths_agree_to_round_off_through_contacts_rebuilds_and_renumbering(
     assert np.abs(fused["v"] - parallel["v"]).max() < 1e-9 * np.abs(fused["v"]).max()
     assert np.abs(fused["omega"] - parallel["omega"]).max() < 1e-9 * np.abs(fused["omega"]).max()
     assert np.abs(fused["springs"] - parallel["springs"]).max() < 1e-7 * np.abs(fused["springs"]).max()
+
+
+def handed_over(engine) -> dict:
+    """What a team's partner loads hold after a launch, and how many listed pairs join
+    the two workers' slots (slot order: the workers split the slots in halves)."""
+    pairs, _ = engine.grid.pairs()
+    half = engine.state.active_count // 2
+    loads = engine.partner_loads
+    held = max(np.abs(loads.force.to_numpy()).max(), np.abs(loads.torque.to_numpy()).max()) if engine.workers > 1 else 0
+    return {"held": held, "joining": int(np.sum((pairs[:, 0] < half) & (pairs[:, 1] >= half)))}
+
+
+def test_a_team_hands_the_loads_of_pairs_across_its_workers_over_within_the_step(both_paths):
+    skip_a_team_of_one("team")
+    _, late = both_paths
+    assert late["team"]["handed_over"]["joining"] > 10  # pairs the workers share were listed
+    assert late["team"]["handed_over"]["held"] == 0.0  # and every load they held was collected
+
+
+def skip_a_team_of_one(path: str) -> None:
+    if path == "team" and cpu_threads() < 2:
+        pytest.skip("a team needs two threads in Taichi's pool")
 
 
 def taichi_dem_contacts(state: dict) -> np.ndarray:

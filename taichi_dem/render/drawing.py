@@ -1,9 +1,10 @@
 """A run's default renders and plots, drawn on both cores.
 
-The soak keeps one core busy and leaves the other idle. ``Drawer`` starts a second
-process when the run starts; it imports the drawing libraries (VTK, matplotlib) while
-the bed is prepared and soaked, and at the end it draws the renders while this
-process draws the plots. A failure in either is a warning, never fatal: the run is
+``Drawer`` starts a second process when the run starts; it imports the drawing
+libraries (VTK, matplotlib) while the bed is prepared and soaked, at the lowest
+priority (nice 19), so that it takes only what the soak leaves of the cores (all of
+them on a team of workers, step.py, whose barriers wait for a worker the system has
+preempted), and at the end it draws the renders while this process draws the plots. A failure in either is a warning, never fatal: the run is
 complete by then. Where the second process cannot start or dies, this process draws
 everything itself.
 """
@@ -20,6 +21,8 @@ def _import_drawing() -> None:
     (the render and plot modules import VTK and matplotlib on first use)."""
     import os
 
+    if hasattr(os, "nice"):
+        os.nice(19)
     os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa's software renderer: one core each
     from . import figure_files, plots, snapshots  # noqa: F401
 
