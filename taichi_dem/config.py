@@ -204,7 +204,7 @@ class ContactSettings:
 
 @dataclass(frozen=True)
 class ExecutionSettings:
-    # fused: many steps per kernel launch on one thread (small beds); parallel: one
+    # fused: many steps per kernel launch, on a team of `workers` threads; parallel: one
     # parallel kernel per phase per step (large beds, many threads); auto: fused on up
     # to two CPU threads, else parallel above parallel_above spheres (GPU: parallel).
     mode: str = field(default="auto", metadata={"choices": EXECUTIONS})

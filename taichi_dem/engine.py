@@ -42,9 +42,9 @@ FUSED_UP_TO_THREADS = 2  # auto stays fused on this many CPU threads or fewer, a
 
 def choose_mode(case: Case, count: int, arch: str = "cpu", threads: int | None = None) -> str:
     """fused or parallel.  auto: parallel on a GPU (one thread there is hopeless); on
-    up to two CPU threads always fused: measured on 2 cores (BENCHMARKS.md, "What
-    Taichi's CPU backend allows"), the parallel pair loop pays for its f64 atomics and
-    the fused step won or tied at every size; on more threads by sphere count
+    up to two CPU threads always fused (on a team of workers, team_size): measured on
+    2 cores (BENCHMARKS.md, "What Taichi's CPU backend allows"), the parallel pair loop
+    pays for its f64 atomics and the fused step won or tied at every size; on more threads by sphere count
     (execution.parallel_above; not measured, no such machine)."""
     mode = case.execution.mode
     if mode == "auto":
