@@ -3,7 +3,7 @@ import pytest
 
 import taichi_dem
 from builders import generated_case
-from taichi_dem.engine import choose_mode
+from taichi_dem.engine import choose_mode, team_size
 
 
 @pytest.fixture(scope="module")
@@ -28,6 +28,30 @@ def test_a_gpu_is_always_parallel_and_a_case_can_insist(auto_case):
     forced = taichi_dem.load_case(generated_case(counts=(60, 10), execution={"mode": "parallel"}))
     assert choose_mode(forced, 100, "cpu", 1) == "parallel"
 
+
+
+def test_the_fused_step_takes_a_worker_per_thread_it_may_use(auto_case, monkeypatch):
+    import taichi_dem.arguments as arguments
+
+    monkeypatch.setattr(arguments, "usable_cores", lambda: 4)
+    assert team_size(auto_case, "fused", "cpu", 4) == 4  # workers = 0: every thread of the pool
+    assert team_size(auto_case, "fused", "cpu", 2) == 2
+    assert team_size(auto_case, "fused", "cpu", 1) == 1
+    monkeypatch.setattr(arguments, "usable_cores", lambda: 2)  # pinned to two cores: no third worker to wait for
+    assert team_size(auto_case, "fused", "cpu", 4) == 2
+    assert team_size(auto_case, "parallel", "cpu", 4) == 1  # the parallel launcher has no team
+    assert team_size(auto_case, "fused", "cuda", 4) == 1
+
+
+def test_a_case_sets_its_team_and_never_beyond_the_pool(monkeypatch):
+    import taichi_dem.arguments as arguments
+
+    monkeypatch.setattr(arguments, "usable_cores", lambda: 8)
+    for wanted, threads, team in ((1, 8, 1), (3, 8, 3), (16, 4, 4)):
+        case = taichi_dem.load_case(generated_case(counts=(60, 10), execution={"workers": wanted}))
+        assert team_size(case, "fused", "cpu", threads) == team
+    with pytest.raises(taichi_dem.CaseError, match="execution.workers"):
+        taichi_dem.load_case(generated_case(counts=(60, 10), execution={"workers": -1}))
 
 
 def test_fused_launches_of_any_length_give_the_same_numbers():
