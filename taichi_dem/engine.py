@@ -107,9 +107,10 @@ class Engine:
         self.steps_since_sort = case.execution.sort_interval  # sort before the first step
         # What the pair loop reads once of sphere i for all its listed pairs.
         self.Sphere = ti.types.struct(x=ti.types.vector(3, float), radius=float, species=ti.i32)
-        self.stepper = Launcher(self.state, self.step_phases(), self.halted, self.fields, workers=self.workers)
+        self.stepper = Launcher(self.state, self.step_phases(), self.halted, self.fields, workers=self.workers,
+                                cost=self.slot_cost)
         self.loader = Launcher(self.state, self.load_phases(), self.halted, self.fields, counts_steps=False,
-                               workers=self.workers)
+                               workers=self.workers, cost=self.slot_cost)
         self.fields.finalize()
         for part in (self.state, self.contact, self.walls, self.grid, self.swelling, self.runaway):
             part.initialise()
@@ -153,6 +154,12 @@ class Engine:
     def halted(self) -> ti.i32:
         """A launch stops at once when a list overflowed or a sphere ran away."""
         return self.grid.overflowed() or self.runaway.found()
+
+    @ti.func
+    def slot_cost(self, i):
+        """What a slot costs a team's worker, in listed pairs: its own (the pair loop)
+        plus one for its per-sphere phases (about a pair's cost)."""
+        return 1.0 + self.grid.neighbour_count[i]
 
     @ti.func
     def grow_species(self, clock):

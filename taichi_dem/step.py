@@ -24,10 +24,13 @@ Two launchers, built from the same list:
   that lead a step must therefore touch no sphere.  After the last step of the launch
   the closing run follows on its own.
   On one worker the whole launch runs on one thread.  On a team of W workers (one
-  thread each, ``team``) worker w takes slots [w n / W, (w + 1) n / W) of every LOCAL
-  and EACH pass, worker 0 alone runs the ONCE and IN_ORDER phases, and all wait at a
-  barrier after each of them and after every decision they must take alike (a
+  thread each, ``team``) worker w takes slots [bounds[w], bounds[w + 1]) of every
+  LOCAL and EACH pass, worker 0 alone runs the ONCE and IN_ORDER phases, and all wait
+  at a barrier after each of them and after every decision they must take alike (a
   group's guard, a halt), so that a pass reads only what the passes before it wrote.
+  The bounds give each worker an equal share of ``cost`` (a ti.func of the slot: its
+  pairs, say), set by worker 0 when a launch starts and after each group that ran (a
+  rebuild changes the lists and the slots).
   The clock tells a phase its worker's slots (lo, hi) and the team's size, for what
   a phase writes outside its own slot (the pair loop's partner, engine.py).
 - ``parallel``: one kernel per run of phases (its leading ONCE phases, then one
@@ -50,6 +53,11 @@ TEAM_BLOCK = 512
 @ti.func
 def always():
     return 1
+
+
+@ti.func
+def _unit_cost(i):
+    return 1.0
 
 
 class Phase(NamedTuple):  # a tuple, so that ti.static takes it
@@ -116,7 +124,8 @@ class Launcher:
     owns the step count its clock reads (``steps_done``, advanced per step when
     ``counts_steps``), placed by ``alloc`` (a FieldAllocator) when given."""
 
-    def __init__(self, state, steps, halted, alloc=None, counts_steps: bool = True, workers: int = 1):
+    def __init__(self, state, steps, halted, alloc=None, counts_steps: bool = True, workers: int = 1,
+                 cost=None):
         self.state = state
         self.steps = tuple(steps)
         self.halted = halted
@@ -124,8 +133,13 @@ class Launcher:
         self.steps_done = scalar()
         self.counts_steps = counts_steps
         self.workers = int(workers)
-        # The team's barrier: arrivals since the launch began (reset by the host).
+        # The team's barrier: arrivals since the launch began (reset by the host); its
+        # workers' first slots (bounds[W] = the active count) and what a slot costs.
         self.arrivals = scalar() if self.workers > 1 else None
+        self.bounds = None
+        if self.workers > 1:
+            self.bounds = alloc.field(ti.i32, self.workers + 1) if alloc is not None else ti.field(ti.i32, self.workers + 1)
+        self.cost = cost if cost is not None else _unit_cost
         # lo, hi: the worker's slots; team: the workers of this launch (1 off a team).
         self.Clock = ti.types.struct(t=float, dt=float, swelling=ti.i32, lo=ti.i32, hi=ti.i32, worker=ti.i32,
                                      team=ti.i32)
@@ -163,6 +177,26 @@ class Launcher:
     @ti.func
     def worker_clock(self, t, dt, swelling, lo, hi, w):
         return self.Clock(t=t, dt=dt, swelling=swelling, lo=lo, hi=hi, worker=w, team=self.workers)
+
+    @ti.func
+    def balance(self):
+        """Worker 0: bounds that give each worker an equal share of the slots' cost."""
+        n = self.state.active[None]
+        total = 0.0
+        for i in range(n):
+            total += self.cost(i)
+        w = 1
+        share = 0.0
+        self.bounds[0] = 0
+        for i in range(n):
+            share += self.cost(i)
+            while w < self.workers and share >= total * w / self.workers:
+                self.bounds[w] = i + 1
+                w += 1
+        while w <= self.workers:
+            self.bounds[w] = n
+            w += 1
+
 
     @ti.func
     def sync(self, passed):
@@ -235,6 +269,12 @@ class Launcher:
                     if due:
                         passed = self.serial_entries(e[2], clock, passed)
                         going = 1 - self.halted()  # no phase writes a halt before the next barrier
+                        if ti.static(self.workers > 1):  # new lists: new bounds, and the clock over them
+                            if clock.worker == 0:
+                                self.balance()
+                            passed = self.sync(passed)
+                            clock = self.worker_clock(clock.t, clock.dt, clock.swelling, self.bounds[clock.worker],
+                                                      self.bounds[clock.worker + 1], clock.worker)
                 elif ti.static(e[0] == "once"):
                     passed = self.run_once(e[1], clock, passed)
                 elif ti.static(k == self.merge_at):
@@ -269,16 +309,21 @@ class Launcher:
 
     @ti.func
     def fused_worker(self, w, steps, soak_start, dt, swelling):
-        """Worker w's share of a fused launch: slots [w n / W, (w + 1) n / W)."""
-        n = self.state.active[None]
-        lo = n * w // self.workers
-        hi = n * (w + 1) // self.workers
+        """Worker w's share of a fused launch: its slots of each pass (``bounds``)."""
         passed = 0
+        lo = 0
+        hi = self.state.active[None]
+        if ti.static(self.workers > 1):
+            if w == 0:
+                self.balance()
+            passed = self.sync(passed)
         for s in range(steps):
             stop = self.halted()
             passed = self.sync(passed)  # every worker has read the halt
             if stop:
                 break
+            if ti.static(self.workers > 1):
+                lo, hi = self.bounds[w], self.bounds[w + 1]
             clock = self.worker_clock(soak_start + (self.steps_done[None] + 1) * dt, dt, swelling, lo, hi, w)
             passed = self.fused_step(clock, s > 0, passed)
             if ti.static(self.counts_steps):
@@ -289,6 +334,8 @@ class Launcher:
             passed = self.sync(passed)  # the step count is the last step's
             if steps > 0 and not stop:
                 # the last step's closing run; its clock is the step's own
+                if ti.static(self.workers > 1):
+                    lo, hi = self.bounds[w], self.bounds[w + 1]
                 clock = self.worker_clock(soak_start + self.steps_done[None] * dt, dt, swelling, lo, hi, w)
                 passed = self.serial_entries(self.tail_plan, clock, passed)
 

@@ -112,9 +112,9 @@ def test_the_paths_agree_to_round_off_through_contacts_rebuilds_and_renumbering(
 
 def handed_over(engine) -> dict:
     """What a team's partner loads hold after a launch, and how many listed pairs join
-    the two workers' slots (slot order: the workers split the slots in halves)."""
+    the two workers' slots."""
     pairs, _ = engine.grid.pairs()
-    half = engine.state.active_count // 2
+    half = int(engine.stepper.bounds.to_numpy()[1]) if engine.workers > 1 else 0
     loads = engine.partner_loads
     held = max(np.abs(loads.force.to_numpy()).max(), np.abs(loads.torque.to_numpy()).max()) if engine.workers > 1 else 0
     return {"held": held, "joining": int(np.sum((pairs[:, 0] < half) & (pairs[:, 1] >= half)))}
