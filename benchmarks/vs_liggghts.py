@@ -272,7 +272,9 @@ def run_ours_whole(case_file: Path, out: Path, overrides: tuple = (), exe: Path 
     lt.setdefault("prepare_s", lt["soaked"] - lt["soak_s"] - lt["first"])
     end_epoch = start_epoch + process
     rows = list(csv.DictReader(open(out / "indices.csv")))
-    return {"code": "taichi_dem", "threads": 1, "process_s": process, "steps": lt["steps"],
+    engine = json.loads((out / "run.json").read_text()).get("engine", {})
+    return {"code": "taichi_dem", "workers": engine.get("workers", 1),
+            "process_s": process, "steps": lt["steps"],
             "startup_s": lt["first"] - start_epoch, "prepare_s": lt["prepare_s"],
             "stepping_s": lt["soak_s"] - (0.0 if math.isnan(lt["outputs_s"]) else lt["outputs_s"]),
             "outputs_s": lt["outputs_s"],
@@ -386,13 +388,14 @@ def write_whole_doc(data: dict, path: Path = WHOLE_DOC) -> None:
 
 
 def whole_table(results: list[dict]) -> str:
-    rows = ["| repeat | command | load before / after | whole process (s) | start-up (s) | preparation (s) | "
+    rows = ["| repeat | command | workers | load before / after | whole process (s) | start-up (s) | preparation (s) | "
             "stepping (s) | outputs in the soak (s) | after the soak (s) | steps | "
-            + " | ".join(INDICES) + " |", "|" + "---|" * (10 + len(INDICES))]
+            + " | ".join(INDICES) + " |", "|" + "---|" * (11 + len(INDICES))]
     for r in results:
         prep = f"{r['prepare_s']:.2f}" if "prepare_s" in r else "-"
         outs = f"{r['outputs_s']:.2f}" if not math.isnan(r.get("outputs_s", math.nan)) else "(in stepping)"
-        rows.append(f"| {r['repeat']} | {r['config']} | {r['load_before']:.2f} / {r['load_after']:.2f} | "
+        workers = r.get("workers", 1) if r["code"] == "taichi_dem" else f"{r['ranks']} rank{'s' if r['ranks'] > 1 else ''}"
+        rows.append(f"| {r['repeat']} | {r['config']} | {workers} | {r['load_before']:.2f} / {r['load_after']:.2f} | "
                     f"{r['process_s']:.2f} | {r['startup_s']:.2f} | {prep} | {r['stepping_s']:.2f} | {outs} | "
                     f"{r['end_s']:.2f} | {r['steps']} | " + " | ".join(f"{r['end_state'][k]:.4f}" for k in INDICES) + " |")
     return "\n".join(rows)

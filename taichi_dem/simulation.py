@@ -219,7 +219,7 @@ class Simulation:
                          "cell_size": case.final_radius_max()},
             "time": {"dt": self.dt, "end": case.time.soak, "output_interval": case.time.output_interval},
             "engine": {"arch": self.arch, "mode": self.engine.mode, "precision": case.execution.precision,
-                       "threads": cpu_threads(), "workers": self.engine.workers},
+                       "workers": self.engine.workers},
             "frames": frames,
         }
 

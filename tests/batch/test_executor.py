@@ -21,8 +21,10 @@ from taichi_dem.batch.task import STAGING_NAME, child_command, run_task
 from taichi_dem.errors import UserError
 
 CASE = Path(__file__).resolve().parents[2] / "cases" / "demo.toml"
+# One worker, as on the cluster's one-thread workers: a run is bit for bit the same
+# wherever it runs on a team of the same size (docs/cluster.md).
 TINY = ("species.fine.count=30", "species.coarse.count=6", "time.soak=0.5", "output.renders=false",
-        "output.plots=false", "seed=3")
+        "output.plots=false", "seed=3", "execution.workers=1")
 GUARD_S = 300.0  # failure guard only: nothing below waits for a fixed time
 
 
