@@ -255,7 +255,9 @@ def chart(data: dict, path: Path) -> None:
     dev, floor, same_bed = deviations(data)
     runs = data["runs"]
     labels = [label for label in sweep_labels(data) if label != REFERENCE_LABEL]
-    fig, axes = plt.subplots(2, 3, figsize=(14, 7.5))
+    from taichi_dem.render.figure_files import save_figure
+
+    fig, axes = plt.subplots(2, 3, figsize=(14, 7.5), layout="constrained")
     axes.flat[-1].axis("off")
     markers = {"increment spring (0.2)": "D", "dt follows T_R (0.2)": "^", "f32 (0.2)": "v", "f32 dt 0.4 T_R": "v"}
     for ax, k in zip(axes.flat, INDICES):
@@ -290,12 +292,12 @@ def chart(data: dict, path: Path) -> None:
         ax.set_xlabel("wall time of 20 s soak (s), 1 thread")
         ax.set_ylabel(f"|{k} - {k}_ref|")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=6, loc="best")
+    # one legend, in the empty sixth panel: it covers no point
+    axes.flat[-1].legend(*axes.flat[0].get_legend_handles_labels(), loc="center", fontsize=8)
     fig.suptitle("Speed against accuracy, SR 2 mixed bed (2247 spheres), same settled bed for every setting",
                  fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    print(f"wrote {path}")
+    save_figure(fig, path)
+    print(f"wrote {path} (and its PDF)")
 
 
 def table(data: dict) -> str:

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from taichi_dem.render.figure_files import legend_outside, save_figure
+
 ROOT = Path(__file__).resolve().parents[1]
 SAP = {"youngs_modulus": 5e4, "poisson_ratio": 0.5, "density": 1600.0, "friction": 0.096, "restitution": 0.5}
 WALL = {"youngs_modulus": 2.5e7, "poisson_ratio": 0.25, "friction": 0.096, "restitution": 0.5}
@@ -101,7 +103,7 @@ def pareto_chart(rows: list[dict], path: Path) -> None:
     from taichi_dem.physics import rayleigh_time
 
     tr = rayleigh_time(R, Material(**SAP))
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(7.5, 4), layout="constrained")
     rows = [r for r in rows if precision_of(r) == "f64"]  # f32 changes the cost of a step, not their number
     for speed, colour in zip(sorted({r["speed"] for r in rows}), SPEED_COLOURS):
         sel = sorted((r for r in rows if r["speed"] == speed and not r["energy_gain"]),
@@ -123,10 +125,9 @@ def pareto_chart(rows: list[dict], path: Path) -> None:
     ax.set_ylabel("|rebound speed / (e v) - 1| (-)")
     ax.set_title("Speed against accuracy: wall impact of a 2 mm SAP sphere")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    print(f"wrote {path}")
+    legend_outside(ax, fontsize=7)
+    save_figure(fig, path)
+    print(f"wrote {path} (and its PDF)")
 
 
 def main() -> int:
@@ -163,7 +164,7 @@ def main() -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(7.5, 4), layout="constrained")
     styles = {"f64": ("o-", 1.0), "f32": ("x--", 0.8)}
     for precision in sorted({precision_of(r) for r in rows}):
         marker, alpha = styles[precision]
@@ -177,10 +178,9 @@ def main() -> int:
     ax.set_ylabel("|rebound speed / (e v) - 1| (-)")
     ax.set_title("Time-step accuracy and stability, r = 2 mm SAP sphere")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(args.png, dpi=110)
-    print(f"wrote {args.png}")
+    legend_outside(ax, fontsize=7)
+    save_figure(fig, args.png)
+    print(f"wrote {args.png} (and its PDF)")
     return 0
 
 

@@ -104,7 +104,9 @@ def scaling_chart(data: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     groups = data["groups"]
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    from taichi_dem.render.figure_files import legend_outside, save_figure
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4), layout="constrained")
     series = {}
     for r in groups.get("scaling", []) + groups.get("million", []):
         kind = "lattice" if r["bed"].startswith("lattice") else "SR 2 mixture"
@@ -116,7 +118,7 @@ def scaling_chart(data: dict, path: Path) -> None:
     left.set_ylabel("ns per particle-step")
     left.set_ylim(bottom=0)
     left.set_title("Cost against bed size (flat = linear scaling)", fontsize=9)
-    left.legend(fontsize=7)
+    legend_outside(left, fontsize=7)
     left.grid(True, which="both", alpha=0.3)
     sr = groups.get("size_ratio", [])
     if sr:
@@ -130,9 +132,8 @@ def scaling_chart(data: dict, path: Path) -> None:
         right.set_ylim(bottom=0)
         right.set_title("Cost against size ratio (the study's mixed beds, 1 thread)", fontsize=9)
         right.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    print(f"wrote {path}")
+    save_figure(fig, path)
+    print(f"wrote {path} (and its PDF)")
 
 
 def measure(steps: int, only: list[str] | None = None, saved: dict | None = None) -> dict:
