@@ -81,6 +81,35 @@ def usable_cores() -> int:
     return os.cpu_count() or 1
 
 
+_idle = {}
+
+
+def idle_cores(window: float = 0.1) -> int:
+    """Of the cores this process may use, how many the system left idle over
+    ``window`` s (Linux /proc/stat; elsewhere all of them), measured once per
+    process: a team of workers spins at its barriers, so it takes only the cores no
+    other program is busy on (engine.team_size)."""
+    if "cores" not in _idle:
+        import time
+
+        cores = usable_cores()
+
+        def ticks():
+            with open("/proc/stat") as f:
+                fields = [int(v) for v in f.readline().split()[1:]]
+            return sum(fields[3:5]), sum(fields)  # idle + iowait, all
+
+        try:
+            idle0, total0 = ticks()
+            time.sleep(window)
+            idle1, total1 = ticks()
+            share = (idle1 - idle0) / max(total1 - total0, 1)  # of all the machine's cores
+            _idle["cores"] = max(1, min(cores, round(share * (os.cpu_count() or cores))))
+        except (OSError, ValueError, IndexError):
+            _idle["cores"] = cores
+    return _idle["cores"]
+
+
 def _thread_count(text: str) -> int:
     value = _integer_at_least(1)(text)
     if value > usable_cores():

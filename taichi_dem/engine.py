@@ -58,15 +58,16 @@ def choose_mode(case: Case, count: int, arch: str = "cpu", threads: int | None =
 
 def team_size(case: Case, mode: str, arch: str = "cpu", threads: int = 1) -> int:
     """Workers of the fused step: execution.workers, where 0 (auto) means every thread
-    of the pool; never more than the pool's threads (a team's barrier would wait for
-    a worker that has no thread) nor the cores this process may use; 1 off the fused
-    CPU step."""
-    if mode != "fused" or arch != "cpu":
+    of the pool on a core that no other program keeps busy (arguments.idle_cores: a
+    team's barriers spin, and a worker that shares its core stalls the team); never
+    more than the pool's threads (a barrier would wait for a worker that has no
+    thread) nor the cores this process may use; 1 off the fused CPU step."""
+    if mode != "fused" or arch != "cpu" or threads <= 1:
         return 1
-    from .arguments import usable_cores
+    from . import arguments
 
-    wanted = case.execution.workers or threads
-    return max(1, min(wanted, threads, usable_cores()))
+    wanted = case.execution.workers or arguments.idle_cores()
+    return max(1, min(wanted, threads, arguments.usable_cores()))
 
 
 def sorting_on(case: Case, count: int) -> bool:

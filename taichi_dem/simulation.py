@@ -361,8 +361,9 @@ class Simulation:
         from .io.atomic import write_file
 
         write_file(out / "case.toml", tomli_w.dumps(self.case.to_dict()))
-        log.info("case %s: %d spheres, dt = %.4g s, mode %s", self.case.name, self.case.particle_count(), self.dt,
-                 self.engine.mode)
+        log.info("case %s: %d spheres, dt = %.4g s, mode %s on %d worker%s", self.case.name,
+                 self.case.particle_count(), self.dt, self.engine.mode, self.engine.workers,
+                 "s" if self.engine.workers > 1 else "")
         log.info("work: %s", estimate_work(self.case).describe())
 
     def _prepare_for_run(self, out: Path, progress=None) -> None:

@@ -34,9 +34,12 @@ def test_the_fused_step_takes_a_worker_per_thread_it_may_use(auto_case, monkeypa
     import taichi_dem.arguments as arguments
 
     monkeypatch.setattr(arguments, "usable_cores", lambda: 4)
+    monkeypatch.setattr(arguments, "idle_cores", lambda: 4)
     assert team_size(auto_case, "fused", "cpu", 4) == 4  # workers = 0: every thread of the pool
     assert team_size(auto_case, "fused", "cpu", 2) == 2
     assert team_size(auto_case, "fused", "cpu", 1) == 1
+    monkeypatch.setattr(arguments, "idle_cores", lambda: 3)  # another program keeps a core busy
+    assert team_size(auto_case, "fused", "cpu", 4) == 3
     monkeypatch.setattr(arguments, "usable_cores", lambda: 2)  # pinned to two cores: no third worker to wait for
     assert team_size(auto_case, "fused", "cpu", 4) == 2
     assert team_size(auto_case, "parallel", "cpu", 4) == 1  # the parallel launcher has no team
@@ -47,11 +50,36 @@ def test_a_case_sets_its_team_and_never_beyond_the_pool(monkeypatch):
     import taichi_dem.arguments as arguments
 
     monkeypatch.setattr(arguments, "usable_cores", lambda: 8)
+    monkeypatch.setattr(arguments, "idle_cores", lambda: 1)  # a case's own count is taken as it stands
     for wanted, threads, team in ((1, 8, 1), (3, 8, 3), (16, 4, 4)):
         case = taichi_dem.load_case(generated_case(counts=(60, 10), execution={"workers": wanted}))
         assert team_size(case, "fused", "cpu", threads) == team
     with pytest.raises(taichi_dem.CaseError, match="execution.workers"):
         taichi_dem.load_case(generated_case(counts=(60, 10), execution={"workers": -1}))
+
+
+def test_idle_cores_counts_the_cores_no_other_program_keeps_busy():
+    import subprocess
+    import sys
+
+    import taichi_dem.arguments as arguments
+
+    if not __import__("pathlib").Path("/proc/stat").is_file() or arguments.usable_cores() < 2:
+        pytest.skip("needs Linux's /proc/stat and two cores")
+    arguments._idle.clear()
+    quiet = arguments.idle_cores(0.3)
+    if quiet < 2:
+        arguments._idle.clear()
+        pytest.skip("other programs keep this machine's cores busy")
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        __import__("time").sleep(0.3)
+        arguments._idle.clear()
+        loaded = arguments.idle_cores(0.3)
+    finally:
+        busy.kill()
+        arguments._idle.clear()
+    assert loaded == quiet - 1  # the spinning program took a core
 
 
 def test_fused_launches_of_any_length_give_the_same_numbers():
