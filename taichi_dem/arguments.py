@@ -85,8 +85,8 @@ _idle = {}
 
 
 def idle_cores(window: float = 0.1) -> int:
-    """Of the cores this process may use, how many the system left idle over
-    ``window`` s (Linux /proc/stat; elsewhere all of them), measured once per
+    """Of the cores this process may use, how many the system left idle (or to niced
+    programs) over ``window`` s (Linux /proc/stat; elsewhere all of them), measured once per
     process: a team of workers spins at its barriers, so it takes only the cores no
     other program is busy on (engine.team_size)."""
     if "cores" not in _idle:
@@ -97,7 +97,9 @@ def idle_cores(window: float = 0.1) -> int:
         def ticks():
             with open("/proc/stat") as f:
                 fields = [int(v) for v in f.readline().split()[1:]]
-            return sum(fields[3:5]), sum(fields)  # idle + iowait, all
+            # idle, iowait and niced time (a team at nice 0 takes a core from a niced
+            # program, such as this run's own drawing process), of all
+            return fields[1] + fields[3] + fields[4], sum(fields)
 
         try:
             idle0, total0 = ticks()
