@@ -89,8 +89,9 @@ class Engine:
         self.case = case
         # by the threads of the pool this process runs (a thread count asked for after
         # Taichi started would not change it)
-        self.mode = choose_mode(case, count, arch, cpu_threads())
-        self.workers = team_size(case, self.mode, arch, cpu_threads())
+        threads = cpu_threads()
+        self.mode = choose_mode(case, count, arch, threads)
+        self.workers = team_size(case, self.mode, arch, threads)
         self.capacity = capacity or capacity_for(case)
         self.fields = FieldAllocator()
         self.state = ParticleState(count, self.fields)
@@ -108,10 +109,10 @@ class Engine:
         self.steps_since_sort = case.execution.sort_interval  # sort before the first step
         # What the pair loop reads once of sphere i for all its listed pairs.
         self.Sphere = ti.types.struct(x=ti.types.vector(3, float), radius=float, species=ti.i32)
-        self.stepper = Launcher(self.state, self.step_phases(), self.halted, self.fields, workers=self.workers,
-                                cost=self.slot_cost)
-        self.loader = Launcher(self.state, self.load_phases(), self.halted, self.fields, counts_steps=False,
-                               workers=self.workers, cost=self.slot_cost)
+        launcher = lambda phases, **kw: Launcher(self.state, phases, self.halted, self.fields,
+                                                 workers=self.workers, cost=self.slot_cost, **kw)
+        self.stepper = launcher(self.step_phases())
+        self.loader = launcher(self.load_phases(), counts_steps=False)
         self.fields.finalize()
         for part in (self.state, self.contact, self.walls, self.grid, self.swelling, self.runaway):
             part.initialise()

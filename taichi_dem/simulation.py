@@ -310,7 +310,8 @@ class Simulation:
     def checkpoint_host_state(self) -> dict:
         """What a checkpoint holds besides the device fields (checkpoint.py)."""
         return {"case": self.case.to_dict(), "arch": self.arch, "precision": self.case.execution.precision,
-                "mode": self.engine.mode, "threads": cpu_threads(), "workers": self.engine.workers, "time": self.time, "step_count": self.step_count,
+                "mode": self.engine.mode, "threads": cpu_threads(), "workers": self.engine.workers,
+                "time": self.time, "step_count": self.step_count,
                 "dt": self.dt, "preparation_time": self.preparation_time, "rng": self.rng.bit_generator.state,
                 "steps_since_sort": self.engine.steps_since_sort, "stiffness": self.stiffness, "position": dataclasses.asdict(self.position),
                 "operations": [type(op).__name__ for op in self.operations],
@@ -336,8 +337,9 @@ class Simulation:
                             "case the run was started with, or run it again with --overwrite")
         mine = {"arch": self.arch, "precision": self.case.execution.precision, "mode": self.engine.mode,
                 "threads": cpu_threads(), "workers": self.engine.workers}
+        host = {"workers": 1, **host}  # checkpoints from before teams ran one worker
         for key, value in mine.items():
-            written = host.get(key, 1)  # (checkpoints before teams: one worker)
+            written = host[key]
             if written != value:
                 raise UserError(f"the checkpoint in {out} was written with {key} {written}, this run has {value}: "
                                 f"resume with the same {key} (--arch / --threads / execution.mode / "

@@ -55,11 +55,6 @@ def always():
     return 1
 
 
-@ti.func
-def _unit_cost(i):
-    return 1.0
-
-
 class Phase(NamedTuple):  # a tuple, so that ti.static takes it
     name: str
     kind: str
@@ -129,17 +124,16 @@ class Launcher:
         self.state = state
         self.steps = tuple(steps)
         self.halted = halted
-        scalar = (lambda: alloc.field(ti.i32)) if alloc is not None else (lambda: ti.field(ti.i32, ()))
-        self.steps_done = scalar()
+        counter = (lambda shape=(): alloc.field(ti.i32, shape)) if alloc is not None else \
+            (lambda shape=(): ti.field(ti.i32, shape))
+        self.steps_done = counter()
         self.counts_steps = counts_steps
         self.workers = int(workers)
         # The team's barrier: arrivals since the launch began (reset by the host); its
         # workers' first slots (bounds[W] = the active count) and what a slot costs.
-        self.arrivals = scalar() if self.workers > 1 else None
-        self.bounds = None
-        if self.workers > 1:
-            self.bounds = alloc.field(ti.i32, self.workers + 1) if alloc is not None else ti.field(ti.i32, self.workers + 1)
-        self.cost = cost if cost is not None else _unit_cost
+        self.arrivals = counter() if self.workers > 1 else None
+        self.bounds = counter(self.workers + 1) if self.workers > 1 else None
+        self.cost = cost  # (a team's, ti.func of a slot)
         # lo, hi: the worker's slots; team: the workers of this launch (1 off a team).
         self.Clock = ti.types.struct(t=float, dt=float, swelling=ti.i32, lo=ti.i32, hi=ti.i32, worker=ti.i32,
                                      team=ti.i32)
@@ -175,7 +169,12 @@ class Launcher:
                           lo=0, hi=self.state.active[None], worker=0, team=1)
 
     @ti.func
-    def worker_clock(self, t, dt, swelling, lo, hi, w):
+    def share_clock(self, t, dt, swelling, w):
+        """The clock of worker w's share of a fused launch: its slots (bounds), every
+        active slot on one worker."""
+        lo, hi = 0, self.state.active[None]
+        if ti.static(self.workers > 1):
+            lo, hi = self.bounds[w], self.bounds[w + 1]
         return self.Clock(t=t, dt=dt, swelling=swelling, lo=lo, hi=hi, worker=w, team=self.workers)
 
     @ti.func
@@ -196,7 +195,6 @@ class Launcher:
         while w <= self.workers:
             self.bounds[w] = n
             w += 1
-
 
     @ti.func
     def sync(self, passed):
@@ -228,7 +226,8 @@ class Launcher:
     @ti.func
     def whole(self, clock):
         """The clock of a phase that worker 0 runs over every slot (ONCE, IN_ORDER)."""
-        return self.worker_clock(clock.t, clock.dt, clock.swelling, 0, self.state.active[None], clock.worker)
+        return self.Clock(t=clock.t, dt=clock.dt, swelling=clock.swelling, lo=0, hi=self.state.active[None],
+                          worker=clock.worker, team=clock.team)
 
     @ti.func
     def run_once(self, phase: ti.template(), clock, passed):
@@ -273,8 +272,7 @@ class Launcher:
                             if clock.worker == 0:
                                 self.balance()
                             passed = self.sync(passed)
-                            clock = self.worker_clock(clock.t, clock.dt, clock.swelling, self.bounds[clock.worker],
-                                                      self.bounds[clock.worker + 1], clock.worker)
+                            clock = self.share_clock(clock.t, clock.dt, clock.swelling, clock.worker)
                 elif ti.static(e[0] == "once"):
                     passed = self.run_once(e[1], clock, passed)
                 elif ti.static(k == self.merge_at):
@@ -311,8 +309,6 @@ class Launcher:
     def fused_worker(self, w, steps, soak_start, dt, swelling):
         """Worker w's share of a fused launch: its slots of each pass (``bounds``)."""
         passed = 0
-        lo = 0
-        hi = self.state.active[None]
         if ti.static(self.workers > 1):
             if w == 0:
                 self.balance()
@@ -322,9 +318,7 @@ class Launcher:
             passed = self.sync(passed)  # every worker has read the halt
             if stop:
                 break
-            if ti.static(self.workers > 1):
-                lo, hi = self.bounds[w], self.bounds[w + 1]
-            clock = self.worker_clock(soak_start + (self.steps_done[None] + 1) * dt, dt, swelling, lo, hi, w)
+            clock = self.share_clock(soak_start + (self.steps_done[None] + 1) * dt, dt, swelling, w)
             passed = self.fused_step(clock, s > 0, passed)
             if ti.static(self.counts_steps):
                 if w == 0 and not self.halted():
@@ -334,9 +328,7 @@ class Launcher:
             passed = self.sync(passed)  # the step count is the last step's
             if steps > 0 and not stop:
                 # the last step's closing run; its clock is the step's own
-                if ti.static(self.workers > 1):
-                    lo, hi = self.bounds[w], self.bounds[w + 1]
-                clock = self.worker_clock(soak_start + self.steps_done[None] * dt, dt, swelling, lo, hi, w)
+                clock = self.share_clock(soak_start + self.steps_done[None] * dt, dt, swelling, w)
                 passed = self.serial_entries(self.tail_plan, clock, passed)
 
     # ------------------------------------------------------------ parallel

@@ -61,10 +61,12 @@ def test_a_case_sets_its_team_and_never_beyond_the_pool(monkeypatch):
 def test_idle_cores_counts_the_cores_no_other_program_keeps_busy():
     import subprocess
     import sys
+    import time
+    from pathlib import Path
 
     import taichi_dem.arguments as arguments
 
-    if not __import__("pathlib").Path("/proc/stat").is_file() or arguments.usable_cores() < 2:
+    if not Path("/proc/stat").is_file() or arguments.usable_cores() < 2:
         pytest.skip("needs Linux's /proc/stat and two cores")
     arguments._idle.clear()
     quiet = arguments.idle_cores(0.3)
@@ -73,7 +75,7 @@ def test_idle_cores_counts_the_cores_no_other_program_keeps_busy():
         pytest.skip("other programs keep this machine's cores busy")
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
-        __import__("time").sleep(0.3)
+        time.sleep(0.3)
         arguments._idle.clear()
         loaded = arguments.idle_cores(0.3)
     finally:

@@ -4,8 +4,8 @@
 libraries (VTK, matplotlib) while the bed is prepared and soaked, at the lowest
 priority (nice 19), so that it takes only what the soak leaves of the cores (all of
 them on a team of workers, step.py, whose barriers wait for a worker the system has
-preempted), and at the end it draws the renders while this process draws the plots. A failure in either is a warning, never fatal: the run is
-complete by then. Where the second process cannot start or dies, this process draws
+preempted), and at the end it draws the renders while this process draws the plots.
+A failure in either is a warning, never fatal: the run is complete by then. Where the second process cannot start or dies, this process draws
 everything itself.
 """
 from __future__ import annotations
