@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import math
 from ._toml import tomllib
 import types
@@ -379,8 +380,15 @@ def _coerce(value, tp, path: str):
     raise TypeError(f"unsupported schema type {tp}")  # a bug, not a user error
 
 
+@functools.cache
+def _field_types(cls) -> dict:
+    """A schema class's annotations resolved to types (once per class: a bed of
+    listed particles builds one record per sphere)."""
+    return typing.get_type_hints(cls)
+
+
 def _build(cls, data: dict, path: str):
-    hints = typing.get_type_hints(cls)
+    hints = _field_types(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
     unknown = [k for k in data if k not in fields]
     if unknown:

@@ -6,7 +6,8 @@ Python API and the test fixture all call :func:`ensure_taichi`; nothing calls
 
 Compiled kernels are kept in Taichi's offline cache, in the folder
 :func:`kernel_cache_dir` names, so that a run does not compile the kernels a previous
-run (or ``taichi-dem warm-cache``) already compiled.
+run (or ``taichi-dem warm-cache``) already compiled, and the front end that turns
+each kernel's Python into IR remembers what it reads again (kernel_source.py).
 """
 from __future__ import annotations
 
@@ -15,6 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from . import kernel_source
+from .errors import UserError
+
 _state = {"arch": None, "precision": None}
 
 ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal")
@@ -22,6 +26,13 @@ ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal")
 # Taichi modules declare them as ``float``, which Taichi maps to ``default_fp``.
 PRECISIONS = ("f64", "f32")
 CACHE_ENV = "TAICHI_DEM_CACHE"
+# How hard Taichi optimises the kernels it compiles: "optimised" (the default) runs
+# its advanced IR passes; "quick" skips them, so that a kernel compiles about four
+# times faster and steps about a fifth slower (BENCHMARKS.md, "Compilation").  The
+# test suite compiles a kernel per engine it builds and runs each briefly, so it
+# sets "quick"; its subprocesses inherit the variable.
+COMPILE_ENV = "TAICHI_DEM_COMPILE"
+COMPILE_MODES = ("optimised", "quick")
 
 
 def kernel_cache_dir() -> Path:
@@ -65,13 +76,23 @@ def ensure_taichi(arch: str = "cpu", debug: bool = False, threads: int | None = 
         raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got '{precision}'")
     kwargs = dict(default_fp=getattr(ti, precision), default_ip=ti.i32, debug=debug,
                   log_level=os.environ.get("TAICHI_DEM_LOG", "warn"),
-                  offline_cache=True, offline_cache_file_path=str(kernel_cache_dir()))
+                  offline_cache=True, offline_cache_file_path=str(kernel_cache_dir()),
+                  advanced_optimization=compile_mode() == "optimised")
     if threads is not None and arch == "cpu":
         kwargs["cpu_max_num_threads"] = int(threads)
+    kernel_source.remember()
     ti.init(arch=getattr(ti, arch), **kwargs)
     _state["arch"] = arch
     _state["precision"] = precision
     return arch
+
+
+def compile_mode() -> str:
+    """The compilation mode ``TAICHI_DEM_COMPILE`` names (default "optimised")."""
+    mode = os.environ.get(COMPILE_ENV) or "optimised"
+    if mode not in COMPILE_MODES:
+        raise UserError(f"{COMPILE_ENV} must be one of {', '.join(COMPILE_MODES)}, got '{mode}'")
+    return mode
 
 
 def cpu_threads() -> int:

@@ -1,11 +1,19 @@
 """Shared fixtures: Taichi initialised once on the CPU arch (f64) for the session, and
-``mode``: each execution path of the step, for the tests that must hold on both."""
+``mode``: each execution path of the step, for the tests that must hold on both.
+
+The suite compiles a kernel for each engine it builds (a kernel's cache key names the
+fields it reads, and each engine has fields of its own) and runs each briefly, so it
+compiles them quickly (runtime.COMPILE_ENV "quick": Taichi's advanced IR passes
+off), here and in the processes it starts; ``TAICHI_DEM_COMPILE=optimised`` in the
+environment runs it on the kernels a user runs.  test_compile_modes.py checks that
+the two agree."""
 import os
 import sys
 
 import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))
+os.environ.setdefault("TAICHI_DEM_COMPILE", "quick")
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -43,3 +43,24 @@ def test_an_installed_package_caches_in_the_user_cache(monkeypatch, tmp_path):
     monkeypatch.setenv("HOME", str(tmp_path / "home"))
     assert runtime.kernel_cache_dir() == tmp_path / "home" / ".cache" / "taichi_dem"
     assert os.path.expanduser("~") == str(tmp_path / "home")
+
+
+def test_the_compile_mode_is_optimised_unless_the_environment_says_quick(monkeypatch):
+    from taichi_dem.errors import UserError
+
+    monkeypatch.delenv(runtime.COMPILE_ENV, raising=False)
+    assert runtime.compile_mode() == "optimised"
+    monkeypatch.setenv(runtime.COMPILE_ENV, "quick")
+    assert runtime.compile_mode() == "quick"
+    monkeypatch.setenv(runtime.COMPILE_ENV, "fast")
+    import pytest
+
+    with pytest.raises(UserError, match="TAICHI_DEM_COMPILE must be one of optimised, quick"):
+        runtime.compile_mode()
+
+
+def test_the_suite_compiles_quick_kernels():
+    import taichi as ti
+
+    assert runtime.compile_mode() == "quick"
+    assert not ti.lang.impl.current_cfg().advanced_optimization
