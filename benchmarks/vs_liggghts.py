@@ -318,9 +318,9 @@ def whole(args) -> int:
         ours_settings.insert(0, (f"taichi-dem run (baseline: {Path(args.baseline).name})", ()))
     extra = (f"time.soak={soak:g}",) if args.soak else ()
     results = []
-    for rep in range(1, args.repeats + 1):
+    for rep in range(0 if args.warm_up else 1, args.repeats + 1):  # repeat 0: our first runs, which compile
         configs = [(name, o) for name, o in ours_settings] + [(f"LIGGGHTS {n} rank{'s' if n > 1 else ''}", n)
-                                                             for n in (args.ranks or [1, 2])]
+                                                             for n in (args.ranks or [1, 2]) if rep > 0]
         for name, what in configs:
             before = load()
             if name.startswith("LIGGGHTS"):
@@ -356,7 +356,7 @@ def write_whole_doc(data: dict, path: Path = WHOLE_DOC) -> None:
     """The page BENCHMARKS.md includes: what was timed, the table, the ratios."""
     results = data["results"]
     loads = [r["load_before"] for r in results] + [r["load_after"] for r in results]
-    ours = [r for r in results if r["config"] == "taichi-dem run"]
+    ours = [r for r in results if r["config"] == "taichi-dem run" and r["repeat"] > 0]
     mean = {k: statistics.mean(r[k] for r in ours) for k in ("process_s", "startup_s", "prepare_s", "stepping_s",
                                                                "outputs_s", "end_s")} if ours else {}
     split = (f"On average over its repeats the default command spent {mean['startup_s']:.1f} s starting "
@@ -380,7 +380,11 @@ def write_whole_doc(data: dict, path: Path = WHOLE_DOC) -> None:
         "another checkout's `taichi-dem` on the same spheres (as a particle CSV). The parts of our command "
         "come from its run.log, LIGGGHTS' from the marks its input prints. End states: S, M1, M2 and bed "
         "height (m) at the end; the replicate-bed spread of the SR 2 bed is S 0.016, M1 0.010, M2 0.025, "
-        "bed height 0.0012 (docs/bed-accuracy.md).\n\n"
+        "bed height 0.0012 (docs/bed-accuracy.md)."
+        + (" Repeat 0 (`--warm-up`) is each of our commands' first run on this bed: it compiles the case's "
+           "kernels, which Taichi's offline cache then keeps for every later run, so a user pays it once per "
+           "case layout; it stays out of the ratios and the averages." if any(r["repeat"] == 0 for r in results)
+           else "") + "\n\n"
         f"Machine: {data['machine']}; load average between {min(loads):.2f} and {max(loads):.2f} during the "
         "runs.\n\n" + whole_table(results) + "\n\n" + "\n".join(f"- {line}" for line in data["ratios"]["lines"])
         + "\n\n" + split + "\n")
@@ -494,6 +498,9 @@ def main(argv=None) -> int:
     ap.add_argument("--soak", type=float, default=0.0, help="with --whole: soaking time (s; default the case's)")
     ap.add_argument("--baseline", help="with --whole: also time the taichi-dem of this checkout (its .venv), on the "
                                        "same spheres as a particle CSV: before against after in one script run")
+    ap.add_argument("--warm-up", action="store_true",
+                    help="with --whole: run each of our commands once before the repeats (repeat 0, reported "
+                         "apart), so that the timed runs find their kernels compiled")
     ap.add_argument("--settle-steps", type=int, default=7500, help="with --whole: LIGGGHTS settling steps")
     ap.add_argument("--work", default=str(ROOT / "runs" / "vs_liggghts_whole"), help="with --whole: work folder")
     ap.add_argument("--ours-child", nargs=2, type=int, metavar=("STEPS", "THREADS"), help=argparse.SUPPRESS)

@@ -27,7 +27,8 @@ INTRO = """# Benchmarks
 Regenerate with `python benchmarks/write_benchmarks_md.py` (engine: `taichi-dem bench`;
 renders: `python benchmarks/render_bench.py`; LIGGGHTS: `python benchmarks/vs_liggghts.py`;
 the bed chart: `python benchmarks/bed_accuracy.py`; the stability map:
-`python benchmarks/stability_map.py`). `python benchmarks/write_benchmarks_md.py --from-json
+`python benchmarks/stability_map.py`; start-up and compilation:
+`python benchmarks/startup_bench.py`). `python benchmarks/write_benchmarks_md.py --from-json
 benchmarks/results/engine.json` rewrites this page from the saved results without
 measuring. Machines are noisy: every figure below comes with the load average when it
 was taken, and comparisons are made inside one script run. This page holds the current
@@ -71,6 +72,7 @@ DOC_SECTIONS = (
     "stability.md",  # the time step's stability map (impacts) and f32 far from the origin
     "bed-accuracy.md",  # speed against accuracy on the SR 2 bed (benchmarks/bed_accuracy.py writes it)
     "liggghts-whole-process.md",  # the user's command against LIGGGHTS's (vs_liggghts.py --whole writes it)
+    "startup-benchmarks.md",  # start-up and compilation (startup_bench.py writes it)
     "liggghts-comparison.md",  # taichi_dem against LIGGGHTS 3.8
     "render-benchmarks.md",  # renders and frame writing
 )

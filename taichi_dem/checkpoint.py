@@ -85,6 +85,16 @@ def read(folder: Path) -> tuple[dict, dict]:
     return arrays, host
 
 
+def written_workers(folder: Path) -> int:
+    """The team size a run folder's checkpoint was written with (1 for checkpoints
+    from before teams); 0 when there is no readable checkpoint (read() then says why)."""
+    try:
+        with np.load(Path(folder) / CHECKPOINT_NAME) as data:
+            return int(json.loads(bytes(data[HOST_KEY]).decode()).get("workers", 1))
+    except (OSError, ValueError, KeyError):
+        return 0
+
+
 def restore(engine, arrays: dict) -> None:
     """Load the device state of a checkpoint into an engine built for the same case."""
     fields = device_fields(engine)

@@ -56,17 +56,18 @@ def choose_mode(case: Case, count: int, arch: str = "cpu", threads: int | None =
     return mode
 
 
-def team_size(case: Case, mode: str, arch: str = "cpu", threads: int = 1) -> int:
-    """Workers of the fused step: execution.workers, where 0 (auto) means every thread
-    of the pool on a core that no other program keeps busy (arguments.idle_cores: a
-    team's barriers spin, and a worker that shares its core stalls the team); never
-    more than the pool's threads (a barrier would wait for a worker that has no
-    thread) nor the cores this process may use; 1 off the fused CPU step."""
+def team_size(case: Case, mode: str, arch: str = "cpu", threads: int = 1, wanted: int = 0) -> int:
+    """Workers of the fused step: ``wanted`` (a resumed run's, from its checkpoint)
+    or execution.workers, where 0 (auto) means every thread of the pool on a core
+    that no other program keeps busy (arguments.idle_cores: a team's barriers spin,
+    and a worker that shares its core stalls the team); never more than the pool's
+    threads (a barrier would wait for a worker that has no thread) nor the cores
+    this process may use; 1 off the fused CPU step."""
     if mode != "fused" or arch != "cpu" or threads <= 1:
         return 1
     from . import arguments
 
-    wanted = case.execution.workers or arguments.idle_cores()
+    wanted = wanted or case.execution.workers or arguments.idle_cores()
     return max(1, min(wanted, threads, arguments.usable_cores()))
 
 
@@ -85,13 +86,13 @@ def capacity_for(case: Case) -> int:
 class Engine:
     """Owns the device state and the step for one case."""
 
-    def __init__(self, case: Case, count: int, capacity: int | None = None, arch: str = "cpu"):
+    def __init__(self, case: Case, count: int, capacity: int | None = None, arch: str = "cpu", workers: int = 0):
         self.case = case
         # by the threads of the pool this process runs (a thread count asked for after
         # Taichi started would not change it)
         threads = cpu_threads()
         self.mode = choose_mode(case, count, arch, threads)
-        self.workers = team_size(case, self.mode, arch, threads)
+        self.workers = team_size(case, self.mode, arch, threads, wanted=workers)
         self.capacity = capacity or capacity_for(case)
         self.fields = FieldAllocator()
         self.state = ParticleState(count, self.fields)

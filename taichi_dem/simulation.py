@@ -53,12 +53,12 @@ class SoakPosition:
 class Simulation:
     """A case on Taichi.  ``arch`` is "cpu" (default) or a GPU arch ("gpu", "cuda")."""
 
-    def __init__(self, case, arch: str = "cpu", debug: bool = False, threads: int | None = None):
+    def __init__(self, case, arch: str = "cpu", debug: bool = False, threads: int | None = None, workers: int = 0):
         self.case: Case = case if isinstance(case, Case) else load_case(case)
         self.arch = ensure_taichi(arch, debug=debug, threads=threads, precision=self.case.execution.precision)
         from .engine import Engine  # Taichi modules load after ti.init
 
-        self.engine = Engine(self.case, self.case.particle_count(), arch=self.arch)
+        self.engine = Engine(self.case, self.case.particle_count(), arch=self.arch, workers=workers)
         self.dt = self.case.time_step()
         self.time = 0.0  # soaking time (s)
         self.step_count = 0  # soaking steps taken

@@ -16,6 +16,19 @@ sys.path.insert(0, os.path.dirname(__file__))
 os.environ.setdefault("TAICHI_DEM_COMPILE", "quick")
 
 
+@pytest.fixture(autouse=True)
+def one_idle_core_beside_the_other_test_processes():
+    """The suite runs one process per core (pytest-xdist, pyproject.toml), so an
+    engine's team (execution.workers = 0: one worker per idle core) would share its
+    cores with another test process and stall at its barriers; a test process counts
+    one idle core.  Tests of teams ask for their workers."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        from taichi_dem import arguments
+
+        arguments._idle["cores"] = 1
+    yield
+
+
 @pytest.fixture(scope="session", autouse=True)
 def taichi_cpu():
     from taichi_dem.runtime import ensure_taichi

@@ -27,6 +27,7 @@ WAIT_LIMIT = 300.0  # s: a guard against a hung process, never a pass condition
 def case_file(folder: Path, checkpoint_interval: float) -> Path:
     case = generated_case(counts=(40, 6), soak=4.0, output=0.1)
     case["output"]["checkpoint_interval"] = checkpoint_interval
+    case["execution"] = {"workers": 1}  # the runs compared bit for bit have one team size whatever the load
     path = folder / "case.toml"
     path.write_text(tomli_w.dumps(case))
     return path
@@ -148,3 +149,34 @@ def test_readers_warn_on_an_incomplete_run(uninterrupted, tmp_path, capsys):
     live = {**meta, "status": "running", "writer": {**meta["writer"], "pid": os.getpid()}}
     (copy / "run.json").write_text(json.dumps(live))
     assert RunFolder(copy, warn=False).status == "running"  # this process is alive
+
+
+def test_a_resume_keeps_the_team_of_its_checkpoint_where_the_case_leaves_it_to_the_idle_cores(tmp_path, monkeypatch):
+    import taichi_dem
+    from taichi_dem import checkpoint, simulation
+    from taichi_dem.commands import run as run_command
+
+    sim = taichi_dem.Simulation(taichi_dem.load_case(generated_case(counts=(20, 4))))
+    assert checkpoint.written_workers(tmp_path) == 0  # none written yet
+    checkpoint.write(tmp_path, sim.engine, {"workers": 2})
+    assert checkpoint.written_workers(tmp_path) == 2
+    checkpoint.write(tmp_path, sim.engine, {})  # a checkpoint from before teams
+    assert checkpoint.written_workers(tmp_path) == 1
+    sim.close()
+
+    built = []
+
+    class Built:
+        def __init__(self, case, **kwargs):
+            built.append(kwargs["workers"])
+
+        def run(self, out, **kwargs):
+            return out
+
+    monkeypatch.setattr(simulation, "Simulation", Built)
+    monkeypatch.setattr(checkpoint, "written_workers", lambda folder: 2)
+    quiet = {"output": {"renders": False, "plots": False}}
+    for workers, resume, expected in ((0, True, 2), (0, False, 0), (1, True, 0)):
+        case = taichi_dem.load_case({**generated_case(counts=(20, 4)), **quiet, "execution": {"workers": workers}})
+        run_command.run_case(case, tmp_path, resume=resume)
+        assert built[-1] == expected, (workers, resume)

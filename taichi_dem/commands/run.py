@@ -107,10 +107,16 @@ def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress:
     soak from the folder's checkpoint), then draw its default renders and plots (what
     ``taichi-dem run`` does after checking its arguments).  The drawing process starts
     with the run, so that its imports overlap the soak (render/drawing.py)."""
+    from ..checkpoint import written_workers
     from ..simulation import Simulation
 
+    # A resumed run keeps the team it was checkpointed with where the case leaves the
+    # team to the idle cores, whose count may have changed since (a team of another
+    # size sums the pair loads in another order: not bit for bit the same)
+    workers = written_workers(out) if resume and not case.execution.workers else 0
     with drawer_for(case) as drawer:
-        out = Simulation(case, arch=arch, threads=threads).run(out, progress=progress, resume=resume)
+        out = Simulation(case, arch=arch, threads=threads, workers=workers).run(out, progress=progress,
+                                                                               resume=resume)
         drawer.draw(out)
     return out
 

@@ -14,7 +14,6 @@ vtk's XML writer is used because it was the faster of vtk and meshio (BENCHMARKS
 """
 from __future__ import annotations
 
-import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -36,11 +35,20 @@ POINT_ARRAYS = {
 
 
 def _vtk():
-    os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    import vtk
-    from vtk.util import numpy_support
+    """The few VTK classes the series read and write, and VTK's numpy bridge: only
+    the three VTK modules they live in (``import vtk`` loads every module, rendering
+    included, and takes a second longer to start)."""
+    import types
 
-    return vtk, numpy_support
+    from vtkmodules.util import numpy_support
+    from vtkmodules.vtkCommonCore import vtkPoints
+    from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLPolyDataWriter
+
+    classes = types.SimpleNamespace(vtkPoints=vtkPoints, vtkCellArray=vtkCellArray, vtkPolyData=vtkPolyData,
+                                    vtkXMLPolyDataReader=vtkXMLPolyDataReader,
+                                    vtkXMLPolyDataWriter=vtkXMLPolyDataWriter)
+    return classes, numpy_support
 
 
 def poly_of_points(x) -> "vtk.vtkPolyData":

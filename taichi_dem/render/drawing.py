@@ -4,9 +4,10 @@
 libraries (VTK, matplotlib) while the bed is prepared and soaked, at the lowest
 priority (nice 19), so that it takes only what the soak leaves of the cores (all of
 them on a team of workers, step.py, whose barriers wait for a worker the system has
-preempted), and at the end it draws the renders while this process draws the plots.
-A failure in either is a warning, never fatal: the run is complete by then. Where the second process cannot start or dies, this process draws
-everything itself.
+preempted), and at the end it draws its share (the renders and one chart) while this
+process draws the other charts.  A failure in either is a warning, never fatal: the
+run is complete by then.  Where the second process cannot start or dies, this process
+draws everything itself.
 """
 from __future__ import annotations
 
@@ -36,10 +37,19 @@ def _render_defaults(out: str) -> None:
     render_defaults(Path(out))
 
 
-def _plot_run(out: str) -> None:
+def _plot_run(out: str, charts: tuple[str, ...]) -> None:
     from .plots import plot_run
 
-    plot_run(Path(out))
+    plot_run(Path(out), charts)
+
+
+def _draw_share(share: tuple, out: str) -> None:
+    """Draw one process's share: its (job, arguments) in order, each failure a warning."""
+    for job, arguments in share:
+        try:
+            job(out, *arguments)
+        except Exception as exc:  # drawing must not lose a finished run
+            _warn(job.__name__.strip("_"), exc)
 
 
 def _warn(name: str, exc: BaseException) -> None:
@@ -47,12 +57,20 @@ def _warn(name: str, exc: BaseException) -> None:
 
 
 class Drawer:
-    """The renders (when ``renders``) and plots (when ``plots``) of one run folder."""
+    """The renders (when ``renders``) and plots (when ``plots``) of one run folder.
+
+    With a second process the work is split in two shares of about equal time: the
+    second process draws the renders and the diagnostics chart, this one the
+    indices and bed charts (BENCHMARKS.md, "The user's command against LIGGGHTS's")."""
 
     def __init__(self, renders: bool, plots: bool, second_process: bool = True):
-        self.jobs = [job for job, wanted in ((_render_defaults, renders), (_plot_run, plots)) if wanted]
+        from .plots import CHARTS
+
+        there = ([(_render_defaults, ())] if renders else []) + ([(_plot_run, (CHARTS[2:],))] if plots else [])
+        here = [(_plot_run, (CHARTS[:2],))] if plots else []
+        self.shares = [tuple(there), tuple(here)]
         self.pool = None
-        if second_process and len(self.jobs) > 1:
+        if second_process and there and here:
             try:
                 self.pool = concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
                 self.pool.submit(_import_drawing)
@@ -61,31 +79,25 @@ class Drawer:
                 self.pool = None
 
     def draw(self, out: Path) -> None:
-        """Draw every job into ``out``: the first in the second process, the others here."""
+        """Draw both shares into ``out``: the first in the second process, the other
+        here; without a second process (or when it dies), both here."""
+        there, here = self.shares
         remote = None
-        local = list(self.jobs)
-        if self.pool is not None and local:
-            job = local.pop(0)
+        if self.pool is not None and there:
             try:
-                remote = (job, self.pool.submit(job, str(out)))
+                remote = self.pool.submit(_draw_share, there, str(out))
             except RuntimeError:  # the pool broke (its process died): draw here instead
-                local.insert(0, job)
-        for job in local:
-            self._here(job, out)
+                remote = None
+        if remote is None:
+            _draw_share(there, str(out))
+        _draw_share(here, str(out))
         if remote is not None:
-            job, future = remote
             try:
-                future.result()
+                remote.result()
             except concurrent.futures.process.BrokenProcessPool:
-                self._here(job, out)
+                _draw_share(there, str(out))
             except Exception as exc:
-                _warn(job.__name__.strip("_"), exc)
-
-    def _here(self, job, out: Path) -> None:
-        try:
-            job(str(out))
-        except Exception as exc:  # drawing must not lose a finished run
-            _warn(job.__name__.strip("_"), exc)
+                _warn("drawing", exc)
 
     def close(self) -> None:
         if self.pool is not None:

@@ -40,7 +40,9 @@ def close(fig) -> None:
 
 def save_figure(fig, png_path) -> Path:
     """Write ``fig`` as ``png_path`` (200 dpi) and the same name with .pdf, each whole
-    or not at all (io/atomic.py: a full disk leaves no cut image), then close it."""
+    or not at all (io/atomic.py: a full disk leaves no cut image), then close it.
+    The figure is laid out once, for the PNG (a constrained layout costs as much as
+    the drawing)."""
     import io
 
     from ..io.atomic import write_file
@@ -48,7 +50,10 @@ def save_figure(fig, png_path) -> Path:
     png_path = Path(png_path)
     png_path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        for path, options in ((png_path, {"dpi": FIGURE_DPI}), (png_path.with_suffix(VECTOR_SUFFIX), {})):
+        for k, (path, options) in enumerate(((png_path, {"dpi": FIGURE_DPI}),
+                                             (png_path.with_suffix(VECTOR_SUFFIX), {}))):
+            if k:  # the vector copy keeps the layout the PNG was drawn with, not laid out again
+                fig.set_layout_engine("none")
             encoded = io.BytesIO()
             fig.savefig(encoded, format=path.suffix[1:], **options)
             write_file(path, encoded.getvalue())

@@ -107,27 +107,34 @@ def _figure_of_panels(t: np.ndarray, panels, title: str, out_path: Path, log_col
     return save_figure(fig, out_path)
 
 
-def plot_run(run_folder) -> list[Path]:
+CHARTS = ("indices", "bed", "diagnostics")
+
+
+def plot_run(run_folder, charts: tuple[str, ...] = CHARTS) -> list[Path]:
     """Charts of one run in its ``plots/`` folder: ``indices.png`` (S, M1, M2,
     vbar_p), ``bed.png`` (bed height, percolation distance) and ``diagnostics.png``
-    (kinetic energy, contacts, overlap, bed height).  Returns the paths written."""
+    (kinetic energy, contacts, overlap, bed height), or those of them ``charts``
+    names.  Returns the paths written."""
     from ..io.run_folder import RunFolder
 
+    unknown = set(charts) - set(CHARTS)
+    if unknown:
+        raise ValueError(f"no chart {sorted(unknown)}; the charts are {', '.join(CHARTS)}")
     run = run_folder if isinstance(run_folder, RunFolder) else RunFolder(run_folder)
     name = run.meta.get("case_name", run.path.name)
     written = []
     indices_csv = run.path / "indices.csv"
-    indices = _read_table(indices_csv)
+    indices = _read_table(indices_csv) if {"indices", "bed"} & set(charts) else None
     if indices is not None:
         t = np.asarray(indices["t"], dtype=np.float64)
         for stem, columns, what in (("indices", INDEX_COLUMNS, "mixing and percolation indices"),
                                     ("bed", BED_COLUMNS, "bed height and percolation distance")):
-            panels = _panels(indices, columns, indices_csv)
+            panels = _panels(indices, columns, indices_csv) if stem in charts else None
             if panels:
                 written.append(_figure_of_panels(t, panels, f"{name}: {what}",
                                                  run.plots_dir() / f"{stem}.png"))
     diagnostics_csv = run.path / "diagnostics.csv"
-    diagnostics = _read_table(diagnostics_csv)
+    diagnostics = _read_table(diagnostics_csv) if "diagnostics" in charts else None
     if diagnostics is not None:
         panels = _panels(diagnostics, DIAGNOSTIC_COLUMNS, diagnostics_csv)
         if panels:

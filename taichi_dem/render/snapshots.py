@@ -446,6 +446,7 @@ class SnapshotScene:
         grab.SetInput(self.window)
         grab.SetInputBufferTypeToRGB()
         grab.ReadFrontBufferOff()
+        grab.ShouldRerenderOff()  # read the picture just rendered, not a second rendering
         grab.Update()
         image = grab.GetOutput()
         w, h, _ = image.GetDimensions()

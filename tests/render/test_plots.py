@@ -25,6 +25,13 @@ def test_plot_run_writes_indices_bed_and_diagnostics(bed_run):
     assert all(p.parent == bed_run / "plots" and is_png_with_content(p) for p in paths)
 
 
+def test_plot_run_draws_the_charts_it_is_given(bed_run):
+    assert [p.name for p in plots.plot_run(bed_run, ("diagnostics",))] == ["diagnostics.png"]
+    assert [p.name for p in plots.plot_run(bed_run, ("bed", "indices"))] == ["indices.png", "bed.png"]
+    with pytest.raises(ValueError, match="no chart"):
+        plots.plot_run(bed_run, ("speed",))
+
+
 def test_plot_run_skips_missing_files_and_columns(tmp_path, caplog):
     run = write_run_folder(tmp_path / "bare", [(0.0, random_bed(10))], indices=False)
     assert plots.plot_run(run) == []
