@@ -257,10 +257,11 @@ class Simulation:
         out = Path(out_dir) if out_dir else Path("runs") / case.name
         out.mkdir(parents=True, exist_ok=True)
         handler = _open_log(out / "run.log", append=resume)
-        status = RunStatusWriter(None, out, self.meta())
         reporter = RunProgress(case.time.soak, case.output.log_interval, bar=progress)
-        try:
-            with _signals_stop(self):
+        with _signals_stop(self) as stopper:  # before run.json says "running": a signal always finds it
+            status = RunStatusWriter(None, out, self.meta())
+            try:
+                stopper.arm()
                 self._write_case(out)
                 bookmarks = self._resume_from(out) if resume else None
                 self._prepare_for_run(out, reporter)
@@ -273,37 +274,37 @@ class Simulation:
                          self.step_count * case.particle_count() / max(wall, 1e-9),
                          int(self.engine.grid.rebuild_count[None]))
                 status.finish("complete", wall_time=wall)  # a signal from here on finds the run complete
-        except Interrupted as exc:
-            _mark(status, "interrupted", message=str(exc), signal=signal.Signals(exc.signal_number).name)
-            log.error("run interrupted: %s", exc)
-            raise
-        except CapacityError as exc:  # the bed outgrew its lists: a larger capacity continues it
-            message = str(exc)
-            if self.operations and (out / "checkpoint.npz").is_file():
-                message += (f"; with that setting the run continues from its checkpoint: taichi-dem run CASE "
-                            f"--out {out} --resume")
-            _mark(status, "failed", message=message)
-            log.error("run failed: %s", message)
-            raise CapacityError(message) from None
-        except OSError as exc:  # a disk fault (full, read-only): one line naming the file
-            if exc.filename is None:
+            except Interrupted as exc:
+                _mark(status, "interrupted", message=str(exc), signal=signal.Signals(exc.signal_number).name)
+                log.error("run interrupted: %s", exc)
                 raise
-            resumable = bool(self.operations) and (out / "checkpoint.npz").is_file()
-            message = describe_os_error(exc, f"then continue with taichi-dem run CASE --out {out} --resume"
-                                        if resumable else "")
-            _mark(status, "failed", message=message)
-            log.error("run failed: %s", message)
-            raise UserError(message) from None
-        except BaseException as exc:
-            _mark(status, "failed", message=str(exc) or type(exc).__name__)
-            log.error("run failed: %s", status.meta["message"])
-            raise
-        finally:
-            reporter.close()
-            for op in self.operations:
-                op.close()
-            log.removeHandler(handler)
-            handler.close()
+            except CapacityError as exc:  # the bed outgrew its lists: a larger capacity continues it
+                message = str(exc)
+                if self.operations and (out / "checkpoint.npz").is_file():
+                    message += (f"; with that setting the run continues from its checkpoint: taichi-dem run CASE "
+                                f"--out {out} --resume")
+                _mark(status, "failed", message=message)
+                log.error("run failed: %s", message)
+                raise CapacityError(message) from None
+            except OSError as exc:  # a disk fault (full, read-only): one line naming the file
+                if exc.filename is None:
+                    raise
+                resumable = bool(self.operations) and (out / "checkpoint.npz").is_file()
+                message = describe_os_error(exc, f"then continue with taichi-dem run CASE --out {out} --resume"
+                                            if resumable else "")
+                _mark(status, "failed", message=message)
+                log.error("run failed: %s", message)
+                raise UserError(message) from None
+            except BaseException as exc:
+                _mark(status, "failed", message=str(exc) or type(exc).__name__)
+                log.error("run failed: %s", status.meta["message"])
+                raise
+            finally:
+                reporter.close()
+                for op in self.operations:
+                    op.close()
+                log.removeHandler(handler)
+                handler.close()
         return out
 
     # ------------------------------------------------------------ checkpoints
@@ -448,13 +449,25 @@ class _signals_stop:
         self.previous = {}
 
     def _handle(self, signum, frame):
-        if self.sim.operations:  # soaking: stop at a launch boundary
+        if self.sim.operations or not self.armed:  # soaking: stop at a launch boundary; not yet armed: at arm()
             self.sim._stop_signal = signum
         else:
-            raise Interrupted(signum, f"stopped by {signal.Signals(signum).name} while preparing the bed "
-                                      "(no checkpoint before the soak starts)")
+            raise Interrupted(signum, self._preparing(signum))
+
+    @staticmethod
+    def _preparing(signum) -> str:
+        return (f"stopped by {signal.Signals(signum).name} while preparing the bed (no checkpoint before the "
+                "soak starts)")
+
+    def arm(self) -> None:
+        """From here a signal before the soak stops the run at once, and one that came
+        since the handlers were installed (while run.json was first written) does now."""
+        self.armed = True
+        if self.sim._stop_signal and not self.sim.operations:
+            raise Interrupted(self.sim._stop_signal, self._preparing(self.sim._stop_signal))
 
     def __enter__(self):
+        self.armed = False
         self.sim._stop_signal = 0
         if threading.current_thread() is threading.main_thread():
             for signum in (signal.SIGINT, signal.SIGTERM):

@@ -180,3 +180,28 @@ def test_a_resume_keeps_the_team_of_its_checkpoint_where_the_case_leaves_it_to_t
         case = taichi_dem.load_case({**generated_case(counts=(20, 4)), **quiet, "execution": {"workers": workers}})
         run_command.run_case(case, tmp_path, resume=resume)
         assert built[-1] == expected, (workers, resume)
+
+
+def test_a_signal_just_after_run_json_is_first_written_still_marks_the_run_interrupted(tmp_path, monkeypatch):
+    """The handlers are in place before run.json first says "running" (as when a
+    scheduler kills a run the moment its folder appears), so no stop leaves it saying so."""
+    from taichi_dem.errors import Interrupted
+    from taichi_dem.io import writers
+
+    written = writers.RunStatusWriter.__init__
+
+    def write_then_signal(self, *args, **kwargs):
+        written(self, *args, **kwargs)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(writers.RunStatusWriter, "__init__", write_then_signal)
+    before = signal.getsignal(signal.SIGTERM)
+    sim = taichi_dem.Simulation(taichi_dem.load_case(generated_case(counts=(20, 4))))
+    try:
+        with pytest.raises(Interrupted, match="SIGTERM while preparing the bed"):
+            sim.run(tmp_path / "run", progress=False)
+    finally:
+        sim.close()
+    meta = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert meta["status"] == "interrupted" and meta["signal"] == "SIGTERM"
+    assert signal.getsignal(signal.SIGTERM) is before  # the handlers were put back
