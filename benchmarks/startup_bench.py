@@ -10,7 +10,7 @@ warm-cache` does), prepares it and steps it, on one worker:
   the preparation (imports of taichi_dem and the bed's generation included), cold
   (an empty kernel cache: every kernel compiled) and warm (the cache the cold row
   filled);
-- stepping: wall time per step of the next STEPS soaking steps (the bed is still
+- stepping: wall time per step of the next `--steps` soaking steps (the bed is still
   falling: a cost to compare between rows, not the settled bed's).
 
 Rows: the default ("optimised" kernels, the front end's memos of kernel_source.py on),
@@ -122,16 +122,18 @@ def write_doc(data: dict, path: Path = DOC) -> None:
     lines = [
         f"- Compiling the case's kernels (cold minus warm): optimised {compile_opt:.1f} s, quick "
         f"{compile_quick:.1f} s ({compile_opt / compile_quick:.1f}x faster); a step of the quick kernels costs "
-        f"{quick_warm['step_us'] / opt_warm['step_us']:.2f}x the optimised one's.",
+        f"{quick_warm['step_us'] / opt_warm['step_us']:.2f}x the optimised one's (the two warm optimised rows, "
+        f"the same kernels, step at {opt_warm['step_us']:.0f} and {bare['step_us']:.0f} us: one stepping figure "
+        "is only as good as this machine's noise).",
         f"- The front end's memos: {bare['front_end_s']:.2f} -> {opt_warm['front_end_s']:.2f} CPU s per process "
         f"({bare['front_end_s'] / opt_warm['front_end_s']:.1f}x), to the first steps {bare['first_steps_s']:.2f} -> "
         f"{opt_warm['first_steps_s']:.2f} s with a warm cache.",
     ]
     path.write_text(
         "## Start-up and compilation\n\n"
-        "Regenerate with `python benchmarks/startup_bench.py` (benchmarks/results/startup.json). "
-        + __doc__.split("\n\n")[1].replace("\n", " ").strip() + " "
-        + " ".join(__doc__.split("\n\n")[2].split()) + "\n\n"
+        "Regenerate with `python benchmarks/startup_bench.py` (benchmarks/results/startup.json; "
+        "`--from-json` rewrites this page from it). " + _unwrapped(__doc__.split("\n\n")[1]) + "\n\n"
+        + _unwrapped(__doc__.split("\n\n")[2]) + "\n\n"
         f"Machine: {data['machine']}; {data['steps']} steps per stepping figure.\n\n"
         + "\n".join(table) + "\n\n" + "\n".join(lines) + "\n\n"
         "Taichi keys a compiled kernel by its IR, which names the fields it reads by their number in the "
@@ -141,6 +143,12 @@ def write_doc(data: dict, path: Path = DOC) -> None:
         "(tests/conftest.py), and tests/test_compile_modes.py checks that they agree with the optimised ones "
         "to round-off.\n")
     print(f"wrote {path}")
+
+
+def _unwrapped(text: str) -> str:
+    """A docstring paragraph as Markdown: its lines joined, each "- " item on a line of its own."""
+    items = " ".join(text.split()).replace(" - ", "\n- ")
+    return items.replace(":\n- ", ":\n\n- ", 1)
 
 
 def main(argv=None) -> int:

@@ -14,7 +14,8 @@ by that IR).  Two parts of that front end repeat the same work many times, becau
 Both answers depend only on where the node or function is, so :func:`remember`
 keeps each the first time it is made and hands back the same string or lines after
 that.  Kernels, their IR, their cache keys and their error messages are unchanged;
-the front end's time per process falls by about half (BENCHMARKS.md, "Start-up").
+the front end's time per process falls by more than half (BENCHMARKS.md, "Start-up
+and compilation").
 Applied by :func:`runtime.ensure_taichi` before ``ti.init``, only to the Taichi
 version it was checked against; with another it does nothing.
 """

@@ -27,8 +27,8 @@ ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal")
 PRECISIONS = ("f64", "f32")
 CACHE_ENV = "TAICHI_DEM_CACHE"
 # How hard Taichi optimises the kernels it compiles: "optimised" (the default) runs
-# its advanced IR passes; "quick" skips them, so that a kernel compiles about four
-# times faster and steps about a fifth slower (BENCHMARKS.md, "Compilation").  The
+# its advanced IR passes; "quick" skips them, so that a kernel compiles several times
+# faster and steps somewhat slower (BENCHMARKS.md, "Start-up and compilation").  The
 # test suite compiles a kernel per engine it builds and runs each briefly, so it
 # sets "quick"; its subprocesses inherit the variable.
 COMPILE_ENV = "TAICHI_DEM_COMPILE"
