@@ -61,13 +61,11 @@ class Drawer:
 
     With a second process the work is split in two shares of about equal time: the
     second process draws the renders and the diagnostics chart, this one the
-    indices and bed charts (BENCHMARKS.md, "The user's command against LIGGGHTS's")."""
+    indices and bed charts (timed in docs/visualisation.md)."""
 
     def __init__(self, renders: bool, plots: bool, second_process: bool = True):
-        from .plots import CHARTS
-
-        there = ([(_render_defaults, ())] if renders else []) + ([(_plot_run, (CHARTS[2:],))] if plots else [])
-        here = [(_plot_run, (CHARTS[:2],))] if plots else []
+        there = ([(_render_defaults, ())] if renders else []) + ([(_plot_run, (("diagnostics",),))] if plots else [])
+        here = [(_plot_run, (("indices", "bed"),))] if plots else []
         self.shares = [tuple(there), tuple(here)]
         self.pool = None
         if second_process and there and here:
