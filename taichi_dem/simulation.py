@@ -449,9 +449,13 @@ class _signals_stop:
         self.previous = {}
 
     def _handle(self, signum, frame):
-        if self.sim.operations or not self.armed:  # soaking: stop at a launch boundary; not yet armed: at arm()
-            self.sim._stop_signal = signum
+        # soaking: stop at a launch boundary; not yet armed: at arm(); already stopping
+        # (a second signal, such as the one a batch task's watchdog sends after its
+        # parent's death signal): let the stop that is under way mark the run
+        if self.sim.operations or not self.armed or self.stopping:
+            self.sim._stop_signal = self.sim._stop_signal or signum
         else:
+            self.stopping = True
             raise Interrupted(signum, self._preparing(signum))
 
     @staticmethod
@@ -464,10 +468,11 @@ class _signals_stop:
         since the handlers were installed (while run.json was first written) does now."""
         self.armed = True
         if self.sim._stop_signal and not self.sim.operations:
+            self.stopping = True
             raise Interrupted(self.sim._stop_signal, self._preparing(self.sim._stop_signal))
 
     def __enter__(self):
-        self.armed = False
+        self.armed = self.stopping = False
         self.sim._stop_signal = 0
         if threading.current_thread() is threading.main_thread():
             for signum in (signal.SIGINT, signal.SIGTERM):

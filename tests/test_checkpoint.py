@@ -205,3 +205,31 @@ def test_a_signal_just_after_run_json_is_first_written_still_marks_the_run_inter
     meta = json.loads((tmp_path / "run" / "run.json").read_text())
     assert meta["status"] == "interrupted" and meta["signal"] == "SIGTERM"
     assert signal.getsignal(signal.SIGTERM) is before  # the handlers were put back
+
+
+def test_a_second_signal_while_the_first_stop_is_marked_leaves_the_run_marked_interrupted(tmp_path, monkeypatch):
+    """A batch task's run gets its parent's death signal and, a moment later, its
+    watchdog's SIGTERM; the second must not cut short the write of "interrupted"."""
+    from taichi_dem.errors import Interrupted
+    from taichi_dem.io import writers
+
+    written, finished = writers.RunStatusWriter.__init__, writers.RunStatusWriter.finish
+
+    def write_then_signal(self, *args, **kwargs):
+        written(self, *args, **kwargs)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    def signal_again_then_finish(self, status, **fields):
+        if status == "interrupted":
+            os.kill(os.getpid(), signal.SIGTERM)
+        finished(self, status, **fields)
+
+    monkeypatch.setattr(writers.RunStatusWriter, "__init__", write_then_signal)
+    monkeypatch.setattr(writers.RunStatusWriter, "finish", signal_again_then_finish)
+    sim = taichi_dem.Simulation(taichi_dem.load_case(generated_case(counts=(20, 4))))
+    try:
+        with pytest.raises(Interrupted):
+            sim.run(tmp_path / "run", progress=False)
+    finally:
+        sim.close()
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["status"] == "interrupted"

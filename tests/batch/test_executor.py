@@ -183,7 +183,9 @@ def test_killed_workers_and_killed_runs_are_redone(tmp_path, serial):
         os.kill(victim["worker_pid"], signal.SIGKILL)
         _wait_for(lambda: _gone(victim["child_pid"]), "the killed worker's run process to end", 60.0)
         # it stopped with its worker, mid-run, rather than finishing as an orphan
-        assert json.loads((victim["folder"] / "run.json").read_text())["status"] == "interrupted"
+        log = victim["folder"] / "run.log"
+        assert json.loads((victim["folder"] / "run.json").read_text())["status"] == "interrupted", (
+            victim, log.read_text()[-3000:] if log.is_file() else "no run.log")
 
         other = _wait_for(lambda: started_attempt(skip=(victim["key"],)), "the other run to start writing")
         os.kill(other["child_pid"], signal.SIGKILL)
