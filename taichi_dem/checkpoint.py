@@ -75,8 +75,8 @@ def read(folder: Path) -> tuple[dict, dict]:
                         "with --overwrite")
     try:
         with np.load(path) as data:
-            arrays = {name: data[name] for name in data.files}
-        host = json.loads(bytes(arrays.pop(HOST_KEY)).decode())
+            arrays = {name: data[name] for name in data.files if name != HOST_KEY}
+            host = _host_state(data)
     except (OSError, ValueError, KeyError) as exc:
         raise UserError(f"{path} cannot be read ({exc}); run the case again with --overwrite") from None
     if host.get("format") not in (1, FORMAT):
@@ -90,9 +90,14 @@ def written_workers(folder: Path) -> int:
     from before teams); 0 when there is no readable checkpoint (read() then says why)."""
     try:
         with np.load(Path(folder) / CHECKPOINT_NAME) as data:
-            return int(json.loads(bytes(data[HOST_KEY]).decode()).get("workers", 1))
+            return int(_host_state(data).get("workers", 1))
     except (OSError, ValueError, KeyError):
         return 0
+
+
+def _host_state(data) -> dict:
+    """The host state a checkpoint's arrays carry (JSON in one byte array)."""
+    return json.loads(bytes(data[HOST_KEY]).decode())
 
 
 def restore(engine, arrays: dict) -> None:

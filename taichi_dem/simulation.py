@@ -449,30 +449,28 @@ class _signals_stop:
         self.previous = {}
 
     def _handle(self, signum, frame):
-        # soaking: stop at a launch boundary; not yet armed: at arm(); already stopping
-        # (a second signal, such as the one a batch task's watchdog sends after its
-        # parent's death signal): let the stop that is under way mark the run
-        if self.sim.operations or not self.armed or self.stopping:
+        # soaking: stop at a launch boundary; not armed (before arm(), or a second
+        # signal, such as a batch task's watchdog's after its parent's death signal,
+        # while the first stop marks the run): recorded, for arm() or the stop under way
+        if self.sim.operations or not self.armed:
             self.sim._stop_signal = self.sim._stop_signal or signum
         else:
-            self.stopping = True
-            raise Interrupted(signum, self._preparing(signum))
+            self._stop(signum)
 
-    @staticmethod
-    def _preparing(signum) -> str:
-        return (f"stopped by {signal.Signals(signum).name} while preparing the bed (no checkpoint before the "
-                "soak starts)")
+    def _stop(self, signum) -> None:
+        self.armed = False
+        raise Interrupted(signum, f"stopped by {signal.Signals(signum).name} while preparing the bed (no "
+                                  "checkpoint before the soak starts)")
 
     def arm(self) -> None:
         """From here a signal before the soak stops the run at once, and one that came
         since the handlers were installed (while run.json was first written) does now."""
-        self.armed = True
         if self.sim._stop_signal and not self.sim.operations:
-            self.stopping = True
-            raise Interrupted(self.sim._stop_signal, self._preparing(self.sim._stop_signal))
+            self._stop(self.sim._stop_signal)
+        self.armed = True
 
     def __enter__(self):
-        self.armed = self.stopping = False
+        self.armed = False
         self.sim._stop_signal = 0
         if threading.current_thread() is threading.main_thread():
             for signum in (signal.SIGINT, signal.SIGTERM):

@@ -12,8 +12,10 @@ import sys
 
 import pytest
 
+from taichi_dem.runtime import COMPILE_ENV  # imports no Taichi; ensure_taichi reads the variable
+
 sys.path.insert(0, os.path.dirname(__file__))
-os.environ.setdefault("TAICHI_DEM_COMPILE", "quick")
+os.environ.setdefault(COMPILE_ENV, "quick")
 
 
 @pytest.fixture(autouse=True)

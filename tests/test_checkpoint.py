@@ -182,10 +182,8 @@ def test_a_resume_keeps_the_team_of_its_checkpoint_where_the_case_leaves_it_to_t
         assert built[-1] == expected, (workers, resume)
 
 
-def test_a_signal_just_after_run_json_is_first_written_still_marks_the_run_interrupted(tmp_path, monkeypatch):
-    """The handlers are in place before run.json first says "running" (as when a
-    scheduler kills a run the moment its folder appears), so no stop leaves it saying so."""
-    from taichi_dem.errors import Interrupted
+def signal_once_run_json_is_first_written(monkeypatch) -> None:
+    """SIGTERM this process the moment a run's status writer has first written run.json."""
     from taichi_dem.io import writers
 
     written = writers.RunStatusWriter.__init__
@@ -195,14 +193,27 @@ def test_a_signal_just_after_run_json_is_first_written_still_marks_the_run_inter
         os.kill(os.getpid(), signal.SIGTERM)
 
     monkeypatch.setattr(writers.RunStatusWriter, "__init__", write_then_signal)
-    before = signal.getsignal(signal.SIGTERM)
+
+
+def interrupted_tiny_run(out: Path) -> dict:
+    """Run a tiny case into ``out``, which a signal stops; its run.json."""
+    from taichi_dem.errors import Interrupted
+
     sim = taichi_dem.Simulation(taichi_dem.load_case(generated_case(counts=(20, 4))))
     try:
         with pytest.raises(Interrupted, match="SIGTERM while preparing the bed"):
-            sim.run(tmp_path / "run", progress=False)
+            sim.run(out, progress=False)
     finally:
         sim.close()
-    meta = json.loads((tmp_path / "run" / "run.json").read_text())
+    return json.loads((out / "run.json").read_text())
+
+
+def test_a_signal_just_after_run_json_is_first_written_still_marks_the_run_interrupted(tmp_path, monkeypatch):
+    """The handlers are in place before run.json first says "running" (as when a
+    scheduler kills a run the moment its folder appears), so no stop leaves it saying so."""
+    signal_once_run_json_is_first_written(monkeypatch)
+    before = signal.getsignal(signal.SIGTERM)
+    meta = interrupted_tiny_run(tmp_path / "run")
     assert meta["status"] == "interrupted" and meta["signal"] == "SIGTERM"
     assert signal.getsignal(signal.SIGTERM) is before  # the handlers were put back
 
@@ -210,26 +221,15 @@ def test_a_signal_just_after_run_json_is_first_written_still_marks_the_run_inter
 def test_a_second_signal_while_the_first_stop_is_marked_leaves_the_run_marked_interrupted(tmp_path, monkeypatch):
     """A batch task's run gets its parent's death signal and, a moment later, its
     watchdog's SIGTERM; the second must not cut short the write of "interrupted"."""
-    from taichi_dem.errors import Interrupted
     from taichi_dem.io import writers
 
-    written, finished = writers.RunStatusWriter.__init__, writers.RunStatusWriter.finish
-
-    def write_then_signal(self, *args, **kwargs):
-        written(self, *args, **kwargs)
-        os.kill(os.getpid(), signal.SIGTERM)
+    signal_once_run_json_is_first_written(monkeypatch)
+    finished = writers.RunStatusWriter.finish
 
     def signal_again_then_finish(self, status, **fields):
         if status == "interrupted":
             os.kill(os.getpid(), signal.SIGTERM)
         finished(self, status, **fields)
 
-    monkeypatch.setattr(writers.RunStatusWriter, "__init__", write_then_signal)
     monkeypatch.setattr(writers.RunStatusWriter, "finish", signal_again_then_finish)
-    sim = taichi_dem.Simulation(taichi_dem.load_case(generated_case(counts=(20, 4))))
-    try:
-        with pytest.raises(Interrupted):
-            sim.run(tmp_path / "run", progress=False)
-    finally:
-        sim.close()
-    assert json.loads((tmp_path / "run" / "run.json").read_text())["status"] == "interrupted"
+    assert interrupted_tiny_run(tmp_path / "run")["status"] == "interrupted"

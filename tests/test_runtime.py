@@ -2,6 +2,8 @@
 import os
 from pathlib import Path
 
+import pytest
+
 import taichi_dem.runtime as runtime
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,8 +55,6 @@ def test_the_compile_mode_is_optimised_unless_the_environment_says_quick(monkeyp
     monkeypatch.setenv(runtime.COMPILE_ENV, "quick")
     assert runtime.compile_mode() == "quick"
     monkeypatch.setenv(runtime.COMPILE_ENV, "fast")
-    import pytest
-
     with pytest.raises(UserError, match="TAICHI_DEM_COMPILE must be one of optimised, quick"):
         runtime.compile_mode()
 

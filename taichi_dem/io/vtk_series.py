@@ -14,6 +14,7 @@ vtk's XML writer is used because it was the faster of vtk and meshio (BENCHMARKS
 """
 from __future__ import annotations
 
+import functools
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -34,6 +35,7 @@ POINT_ARRAYS = {
 }
 
 
+@functools.cache
 def _vtk():
     """The few VTK classes the series read and write, and VTK's numpy bridge: only
     the three VTK modules they live in (``import vtk`` loads every module, rendering

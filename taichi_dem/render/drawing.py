@@ -81,7 +81,7 @@ class Drawer:
         here; without a second process (or when it dies), both here."""
         there, here = self.shares
         remote = None
-        if self.pool is not None and there:
+        if self.pool is not None:  # started only when both shares have work
             try:
                 remote = self.pool.submit(_draw_share, there, str(out))
             except RuntimeError:  # the pool broke (its process died): draw here instead

@@ -49,14 +49,15 @@ def save_figure(fig, png_path) -> Path:
 
     png_path = Path(png_path)
     png_path.parent.mkdir(parents=True, exist_ok=True)
+    def write(path, **options):
+        encoded = io.BytesIO()
+        fig.savefig(encoded, format=path.suffix[1:], **options)
+        write_file(path, encoded.getvalue())
+
     try:
-        for k, (path, options) in enumerate(((png_path, {"dpi": FIGURE_DPI}),
-                                             (png_path.with_suffix(VECTOR_SUFFIX), {}))):
-            if k:  # the vector copy keeps the layout the PNG was drawn with, not laid out again
-                fig.set_layout_engine("none")
-            encoded = io.BytesIO()
-            fig.savefig(encoded, format=path.suffix[1:], **options)
-            write_file(path, encoded.getvalue())
+        write(png_path, dpi=FIGURE_DPI)
+        fig.set_layout_engine("none")  # the vector copy keeps the PNG's layout
+        write(png_path.with_suffix(VECTOR_SUFFIX))
     finally:
         close(fig)
     return png_path

@@ -107,7 +107,13 @@ def _figure_of_panels(t: np.ndarray, panels, title: str, out_path: Path, log_col
     return save_figure(fig, out_path)
 
 
-CHARTS = ("indices", "bed", "diagnostics")
+# chart: (its table, its panels, its title, columns drawn on a log scale), in the order drawn
+CHART_SOURCES = {
+    "indices": ("indices.csv", INDEX_COLUMNS, "mixing and percolation indices", ()),
+    "bed": ("indices.csv", BED_COLUMNS, "bed height and percolation distance", ()),
+    "diagnostics": ("diagnostics.csv", DIAGNOSTIC_COLUMNS, "diagnostics", ("kinetic_energy",)),
+}
+CHARTS = tuple(CHART_SOURCES)
 
 
 def plot_run(run_folder, charts: tuple[str, ...] = CHARTS) -> list[Path]:
@@ -122,25 +128,16 @@ def plot_run(run_folder, charts: tuple[str, ...] = CHARTS) -> list[Path]:
         raise ValueError(f"no chart {sorted(unknown)}; the charts are {', '.join(CHARTS)}")
     run = run_folder if isinstance(run_folder, RunFolder) else RunFolder(run_folder)
     name = run.meta.get("case_name", run.path.name)
-    written = []
-    indices_csv = run.path / "indices.csv"
-    indices = _read_table(indices_csv) if {"indices", "bed"} & set(charts) else None
-    if indices is not None:
-        t = np.asarray(indices["t"], dtype=np.float64)
-        for stem, columns, what in (("indices", INDEX_COLUMNS, "mixing and percolation indices"),
-                                    ("bed", BED_COLUMNS, "bed height and percolation distance")):
-            panels = _panels(indices, columns, indices_csv) if stem in charts else None
-            if panels:
-                written.append(_figure_of_panels(t, panels, f"{name}: {what}",
-                                                 run.plots_dir() / f"{stem}.png"))
-    diagnostics_csv = run.path / "diagnostics.csv"
-    diagnostics = _read_table(diagnostics_csv) if "diagnostics" in charts else None
-    if diagnostics is not None:
-        panels = _panels(diagnostics, DIAGNOSTIC_COLUMNS, diagnostics_csv)
+    tables, written = {}, []
+    for stem in (c for c in CHARTS if c in charts):
+        source, columns, what, log_columns = CHART_SOURCES[stem]
+        if source not in tables:
+            tables[source] = _read_table(run.path / source)
+        table = tables[source]
+        panels = _panels(table, columns, run.path / source) if table is not None else None
         if panels:
-            written.append(_figure_of_panels(np.asarray(diagnostics["t"], dtype=np.float64), panels,
-                                             f"{name}: diagnostics", run.plots_dir() / "diagnostics.png",
-                                             log_columns=("kinetic_energy",)))
+            written.append(_figure_of_panels(np.asarray(table["t"], dtype=np.float64), panels, f"{name}: {what}",
+                                             run.plots_dir() / f"{stem}.png", log_columns=log_columns))
     if not written:
         log.warning("plot: %s has no indices.csv or diagnostics.csv with values; no chart made", run.path)
     return written
