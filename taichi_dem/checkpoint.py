@@ -3,7 +3,9 @@
 A checkpoint (``checkpoint.npz`` in the run folder) holds
 - the device state: each owner's checkpoint fields (the particles, the walls' springs
   and lists, the neighbour lists with their springs and build records, the grid's
-  skin bookkeeping), read back bit for bit.  The neighbour lists are stored as their
+  skin bookkeeping), read back bit for bit.  Per-sphere fields are stored for the
+  case's spheres only, not for the engine's spare slots (sizing.sphere_slots), which
+  a restore fills with zeros.  The neighbour lists are stored as their
   listed entries only (:data:`LISTS`: sphere i's first ``neighbour_count[i]`` entries,
   row after row), not at their full capacity: nothing reads an entry past a list's
   count, so restoring the rest as zeros changes no step, and a run may continue with
@@ -57,7 +59,8 @@ def device_fields(engine) -> dict:
 def write(folder: Path, engine, host: dict) -> Path:
     """Write the run's checkpoint atomically; returns its path."""
     path = Path(folder) / CHECKPOINT_NAME
-    arrays = {name: field.to_numpy() for name, field in device_fields(engine).items()}
+    state = engine.state
+    arrays = {name: _cut(field.to_numpy(), field, state) for name, field in device_fields(engine).items()}
     listed = _listed(arrays[LIST_COUNT], arrays[LISTS[0]].shape[1])
     for name in LISTS:
         arrays[name + LISTED] = arrays.pop(name)[listed]
@@ -104,9 +107,13 @@ def restore(engine, arrays: dict) -> None:
     """Load the device state of a checkpoint into an engine built for the same case."""
     fields = device_fields(engine)
     arrays = dict(arrays)
+    for name in LISTS:  # format 1: lists at their full capacity, as listed entries
+        if name in arrays and LIST_COUNT in arrays:
+            arrays[name + LISTED] = arrays.pop(name)[_listed(arrays[LIST_COUNT], arrays[name].shape[1])]
+    arrays = {name: _pad(values, fields.get(name), engine.state) for name, values in arrays.items()}
     if any(name + LISTED in arrays for name in LISTS):
         counts = arrays.get(LIST_COUNT)
-        capacity = fields[LISTS[0]].shape[1]
+        capacity = engine.capacity
         if counts is None or counts.max(initial=0) > capacity:
             needed = 0 if counts is None else int(counts.max())
             raise UserError(f"a neighbour list in the checkpoint holds {needed} entries, more than this run's "
@@ -137,6 +144,23 @@ def differing_keys(a, b, prefix: str = "") -> list[str]:
         return out
     key = prefix.rstrip(".")
     return [] if a == b or key in RESUMABLE_CHANGES else [key]
+
+
+def _per_sphere(field, state) -> bool:
+    """A field with a row per sphere slot."""
+    return field is not None and tuple(field.shape[:1]) == (state.slots,)
+
+
+def _cut(values: np.ndarray, field, state) -> np.ndarray:
+    """A per-sphere field's rows of the case's spheres (the spare slots dropped)."""
+    return values[:state.count] if _per_sphere(field, state) else values
+
+
+def _pad(values: np.ndarray, field, state) -> np.ndarray:
+    """A per-sphere field's stored rows with zeros for the spare slots."""
+    if not _per_sphere(field, state) or len(values) != state.count:
+        return values
+    return state.padded(values)
 
 
 def _listed(counts: np.ndarray, capacity: int) -> np.ndarray:

@@ -703,11 +703,17 @@ class Work:
         return self.settling_steps + self.soak_steps
 
     def int32_overflow(self) -> str:
-        """The first field too large for int32 indices, described, or ''."""
-        for what, entries in (("spheres", self.spheres),
-                              ("neighbour-list entries (spheres x neighbour capacity)", self.spheres * self.neighbour_capacity),
-                              ("wall-spring entries (spheres x 6)", self.spheres * 6),
-                              (f"{self.grid_layout} grid cells", self.grid_cells)):
+        """The first field too large for int32 indices, described, or ''.  Fields are
+        allocated in shared sizes (sizing.py), so their lengths are counted."""
+        from . import sizing
+
+        slots = sizing.sphere_slots(self.spheres)
+        for what, entries in (("sphere slots", slots),
+                              ("neighbour-list entries (sphere slots x list entries)",
+                               slots * sizing.list_slots(self.neighbour_capacity)),
+                              ("wall-spring entries (sphere slots x 6)", slots * 6),
+                              (f"{self.grid_layout} grid cells",
+                               sizing.cell_slots(self.grid_layout, self.grid_cells, self.spheres))):
             if entries > INT32_MAX:
                 return f"{entries:.3g} {what}"
         return ""
@@ -748,10 +754,11 @@ def estimate_work(case: Case) -> Work:
     state = 20 * real + 2 * index
     walls = 18 * real + index
     swelling = 6 * real + index
-    grid = 4 * index + 4 * real + 2 * capacity * (index + 3 * real)
+    grid = 4 * index + 4 * real + 2 * sizing.list_slots(capacity) * (index + 3 * real)
     twins = state + walls + index if layout == "dense" else 0
     host = 2 * (11 * 8 + 2 * 8)
-    memory = n * (state + walls + swelling + grid + twins + host) + 3 * index * cells
+    memory = (sizing.sphere_slots(n) * (state + walls + swelling + grid + twins) + n * host
+              + 3 * index * sizing.cell_slots(layout, cells, n))
     soak = case.time.soak
     outputs = int(math.floor(soak / case.time.output_interval + 1e-9)) + 1 if soak > 0 else 1
     settling = _steps(case.preparation.max_time, dt) if case.preparation.method != "explicit" else 0

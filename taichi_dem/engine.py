@@ -31,6 +31,7 @@ from .grid import NeighbourGrid
 from .partner_loads import PartnerLoads
 from .runaway import RunawayCheck
 from .runtime import cpu_threads
+from .sizing import sphere_slots
 from .state import ParticleState
 from .step import EACH, LOCAL, ONCE, Group, Launcher, Phase
 from .swelling import SwellingLaw
@@ -95,7 +96,7 @@ class Engine:
         self.workers = team_size(case, self.mode, arch, threads, wanted=workers)
         self.capacity = capacity or capacity_for(case)
         self.fields = FieldAllocator()
-        self.state = ParticleState(count, self.fields)
+        self.state = ParticleState(count, self.fields, slots=sphere_slots(count))
         self.partner_loads = PartnerLoads(self.state, self.workers, self.fields)
         self.contact = ContactModel(case, self.fields)
         self.walls = Walls(case.box, self.contact, self.state, self.fields, listed=case.contact.skip_far_walls)
@@ -104,8 +105,8 @@ class Engine:
                                   case.contact.grid, movers=(self.state, self.walls))
         self.grid_layout = self.grid.layout
         self.swelling = SwellingLaw(case, self.fields)
-        self.runaway = RunawayCheck(case.box, self.state, self.fields)
-        self.gravity = ti.Vector(list(case.gravity))
+        self.runaway = RunawayCheck(self.walls, self.state, self.fields)
+        self.gravity = self.fields.vector(3, float)  # a field, not a constant: cases share the kernels
         self.sorting = sorting_on(case, count) and not self.grid.renumbers  # dense grids sort at every build
         self.steps_since_sort = case.execution.sort_interval  # sort before the first step
         # What the pair loop reads once of sphere i for all its listed pairs.
@@ -115,6 +116,7 @@ class Engine:
         self.stepper = launcher(self.step_phases())
         self.loader = launcher(self.load_phases(), counts_steps=False)
         self.fields.finalize()
+        self.gravity[None] = list(case.gravity)
         for part in (self.state, self.contact, self.walls, self.grid, self.swelling, self.runaway):
             part.initialise()
 
@@ -189,7 +191,7 @@ class Engine:
     @ti.func
     def reset_loads(self, i, clock):
         """Force = weight; torque = 0."""
-        self.state.force[i] = self.state.mass[i] * self.gravity
+        self.state.force[i] = self.state.mass[i] * self.gravity[None]
         self.state.torque[i] = ti.Vector([0.0, 0.0, 0.0])
 
     @ti.func

@@ -35,8 +35,8 @@ import taichi as ti
 
 from .contact import history
 from .errors import CapacityError
-from .sizing import (DENSE_CELLS_PER_SPHERE, bucket_count_for, choose_layout, dense_cell_limits,  # noqa: F401
-                     estimate_capacity, smallest_cell_size)
+from .sizing import (DENSE_CELLS_PER_SPHERE, bucket_count_for, cell_slots, choose_layout,  # noqa: F401
+                     dense_cell_limits, estimate_capacity, list_slots, smallest_cell_size)
 
 CELL_CLAMP = 1 << 20  # cell indices are clamped to +-2^20: a NaN or runaway position
 # must not become an out-of-range index (that segfaults the CPU backend).
@@ -71,30 +71,47 @@ class NeighbourGrid:
     ``radii``: the species' dry radii (they size the cells); ``layout``: "dense",
     "hashed" or "auto" (choose_layout).  ``movers``: the owners of per-slot fields (the
     state, the walls), each with ``carried_fields`` (what a sphere keeps from build to
-    build) and optionally ``build_records``: a renumbering moves them."""
+    build) and optionally ``build_records``: a renumbering moves them.
+
+    The layout is compile-time; the box, the skin fraction and the number of cells
+    are fields (``origin``, ``extent``, ``limits``, ``skin_fraction``,
+    ``bucket_count``), and so is the lists' capacity (``list_capacity``); the lists
+    and the cells are allocated in shared sizes (sizing.py), so that other cases of
+    the same shape share the kernels."""
 
     def __init__(self, state, alloc, capacity: int, skin_fraction: float, lower, upper, radii,
                  layout: str = "auto", movers=()):
-        n = state.count
+        n = state.slots
         self.state = state
-        self.capacity = capacity
-        self.skin_fraction = skin_fraction
+        # A list holds up to ``capacity`` pairs (the case's, a field); its allocated
+        # entries are that rounded up to a shared size.
+        self.capacity = int(capacity)
+        self.list_entries = list_slots(self.capacity)
         smallest_cell = smallest_cell_size(radii, skin_fraction)
-        self.layout = choose_layout(layout, n, lower, upper, smallest_cell)
+        self.layout = choose_layout(layout, state.count, lower, upper, smallest_cell)
         if self.layout == "dense":
-            self.cell_limits = dense_cell_limits(lower, upper, smallest_cell)
-            self.bucket_count = math.prod(self.cell_limits)
-            self.extent = ti.Vector([u - l for l, u in zip(lower, upper)])
+            cell_limits = dense_cell_limits(lower, upper, smallest_cell)
+            buckets = math.prod(cell_limits)
+            extent = [u - l for l, u in zip(lower, upper)]
         else:
-            self.cell_limits = (1, 1, 1)
-            self.bucket_count = bucket_count_for(n)
-            self.extent = ti.Vector([1.0, 1.0, 1.0])
-        self.limits = ti.Vector(list(self.cell_limits))
+            cell_limits = (1, 1, 1)
+            buckets = bucket_count_for(state.count)
+            extent = [1.0, 1.0, 1.0]
+        # What initialise writes into the fields below: the case's numbers.
+        self._box = {"origin": list(lower), "extent": extent, "limits": list(cell_limits),
+                     "skin_fraction": skin_fraction, "bucket_count": buckets, "list_capacity": self.capacity}
+        self.list_capacity = alloc.field(ti.i32, ())
+        self.origin = alloc.vector(3, float, ())
+        self.extent = alloc.vector(3, float, ())
+        self.limits = alloc.vector(3, ti.i32, ())
+        self.skin_fraction = alloc.field(float, ())
+        # cells of the dense grid (cell_limits) or hash buckets (a power of two) in use
+        self.bucket_count = alloc.field(ti.i32, ())
         self.cells_per_axis = alloc.vector(3, ti.i32, ())
-        self.origin = ti.Vector(list(lower))
-        self.bucket_size = alloc.field(ti.i32, self.bucket_count)
-        self.bucket_start = alloc.field(ti.i32, self.bucket_count)
-        self.bucket_fill = alloc.field(ti.i32, self.bucket_count)
+        allocated_buckets = cell_slots(self.layout, buckets, state.count)
+        self.bucket_size = alloc.field(ti.i32, allocated_buckets)
+        self.bucket_start = alloc.field(ti.i32, allocated_buckets)
+        self.bucket_fill = alloc.field(ti.i32, allocated_buckets)
         self.sphere_bucket = alloc.field(ti.i32, n)
         self.sorted_spheres = alloc.field(ti.i32, n)
         self.neighbour_count = alloc.field(ti.i32, n)
@@ -106,11 +123,11 @@ class NeighbourGrid:
         # prefetcher follows, where rows of ``capacity`` entries cost a cache miss per
         # sphere once the lists outgrow the cache (BENCHMARKS.md).  On a GPU this is also
         # the coalesced layout.
-        alloc.place((n, capacity), self.neighbours, self.springs, column_major=True)
+        alloc.place((n, self.list_entries), self.neighbours, self.springs, column_major=True)
         self.new_count = alloc.field(ti.i32, n)
         self.new_neighbours = ti.field(ti.i32)
         self.new_springs = ti.Vector.field(3, float)
-        alloc.place((n, capacity), self.new_neighbours, self.new_springs, column_major=True)
+        alloc.place((n, self.list_entries), self.new_neighbours, self.new_springs, column_major=True)
         self.x_at_build = alloc.vector(3, float, n)
         self.r_at_build = alloc.field(float, n)
         # Everything held per slot that a sphere keeps from build to build (what a
@@ -133,6 +150,8 @@ class NeighbourGrid:
         self.rebuild_count = alloc.field(ti.i32, ())
 
     def initialise(self) -> None:
+        for name, value in self._box.items():
+            getattr(self, name)[None] = value
         self.request_rebuild()
 
     # ------------------------------------------------------------ host operations
@@ -167,10 +186,10 @@ class NeighbourGrid:
             value = 0.0
             upper = float(CELL_CLAMP)
             if ti.static(self.layout == "dense"):
-                value = (position[d] - self.origin[d]) / self.extent[d] * self.cells_per_axis[None][d]
+                value = (position[d] - self.origin[None][d]) / self.extent[None][d] * self.cells_per_axis[None][d]
                 upper = self.cells_per_axis[None][d] - 1.0
             else:
-                value = (position[d] - self.origin[d]) / self.cell_size[None]
+                value = (position[d] - self.origin[None][d]) / self.cell_size[None]
             if not (value == value):  # NaN
                 value = 0.0
             lower = 0.0 if ti.static(self.layout == "dense") else -float(CELL_CLAMP)
@@ -185,7 +204,7 @@ class NeighbourGrid:
             b = (cell[2] * n[1] + cell[1]) * n[0] + cell[0]
         else:
             h = (cell[0] * 73856093) ^ (cell[1] * 19349663) ^ (cell[2] * 83492791)
-            b = h & (self.bucket_count - 1)
+            b = h & (self.bucket_count[None] - 1)
         return b
 
     @ti.func
@@ -231,13 +250,13 @@ class NeighbourGrid:
         for i in range(self.state.active[None]):
             r_max = ti.max(r_max, self.state.radius[i])
             r_min = ti.min(r_min, self.state.radius[i])
-        self.skin[None] = self.skin_fraction * r_min
+        self.skin[None] = self.skin_fraction[None] * r_min
         self.cell_size[None] = 2.0 * r_max + self.skin[None]
         if ti.static(self.layout == "dense"):
             for d in ti.static(range(3)):
-                fit = ti.cast(ti.floor(self.extent[d] / self.cell_size[None]), ti.i32)
-                self.cells_per_axis[None][d] = ti.max(1, ti.min(self.limits[d], fit))
-        for b in range(self.bucket_count):
+                fit = ti.cast(ti.floor(self.extent[None][d] / self.cell_size[None]), ti.i32)
+                self.cells_per_axis[None][d] = ti.max(1, ti.min(self.limits[None][d], fit))
+        for b in range(self.bucket_count[None]):
             self.bucket_size[b] = 0
             self.bucket_fill[b] = 0
 
@@ -250,7 +269,7 @@ class NeighbourGrid:
     @ti.func
     def prefix_sum_buckets(self, clock):
         total = 0
-        for b in range(self.bucket_count):
+        for b in range(self.bucket_count[None]):
             self.bucket_start[b] = total
             total += self.bucket_size[b]
 
@@ -302,7 +321,7 @@ class NeighbourGrid:
         reach = ri + self.state.radius[j] + skin
         if (self.state.x[j] - xi).norm_sqr() < reach * reach:
             wanted += 1
-            if listed < self.capacity:
+            if listed < self.list_capacity[None]:
                 self.new_neighbours[i, listed] = j
                 if ti.static(renumbered):
                     self.new_springs[i, listed] = self.carried_spring_renumbered(i, j)
@@ -315,7 +334,7 @@ class NeighbourGrid:
     @ti.func
     def finish_list(self, i, count, needed):
         self.new_count[i] = count
-        if needed > self.capacity:
+        if needed > self.list_capacity[None]:
             ti.atomic_max(self.overflow_needed[None], needed)
 
     # ------------------------------------------------------------ dense: cell order
@@ -446,7 +465,7 @@ class NeighbourGrid:
         counts = self.neighbour_count.to_numpy()[:active]
         nb = self.neighbours.to_numpy()[:active]
         sp = self.springs.to_numpy()[:active]
-        mask = np.arange(self.capacity)[None, :] < counts[:, None]
+        mask = np.arange(self.list_entries)[None, :] < counts[:, None]
         i = np.nonzero(mask)[0]
         return np.stack([i, nb[mask]], axis=1), sp[mask]
 
@@ -464,12 +483,12 @@ class NeighbourGrid:
         first, second = np.minimum(a, b), np.maximum(a, b)
         by_first = np.lexsort((second, first))
         first, second, springs = first[by_first], second[by_first], springs[by_first]
-        counts = np.bincount(first, minlength=self.state.count)
+        counts = np.bincount(first, minlength=self.state.slots)
         if counts.max(initial=0) > self.capacity:
             raise self.capacity_error(int(counts.max()))
         rank = np.arange(len(first)) - (np.cumsum(counts) - counts)[first]
-        neighbours = np.zeros((self.state.count, self.capacity), dtype=np.int32)
-        pair_springs = np.zeros((self.state.count, self.capacity, 3), dtype=springs.dtype)
+        neighbours = np.zeros((self.state.slots, self.list_entries), dtype=np.int32)
+        pair_springs = np.zeros((self.state.slots, self.list_entries, 3), dtype=springs.dtype)
         neighbours[first, rank] = second
         pair_springs[first, rank] = springs
         for f in self.carried_fields + self.build_records:

@@ -18,7 +18,7 @@ class PartnerLoads:
         if self.workers > 1:
             self.force = ti.Vector.field(3, float)
             self.torque = ti.Vector.field(3, float)
-            alloc.place((self.workers, state.count), self.force, self.torque)
+            alloc.place((self.workers, state.slots), self.force, self.torque)
 
     def clear(self) -> None:
         if self.workers > 1:

@@ -7,13 +7,12 @@ import numpy as np
 import taichi as ti
 
 from .errors import StabilityError
-from .walls import wall_planes
 
 
 @ti.data_oriented
 class RunawayCheck:
-    def __init__(self, box, state, alloc):
-        self.planes = tuple(wall_planes(box))
+    def __init__(self, walls, state, alloc):
+        self.walls = walls
         self.state = state
         # 1 + the slot of the first runaway sphere found (0: none)
         self.runaway_slot = alloc.field(ti.i32)
@@ -30,10 +29,8 @@ class RunawayCheck:
         for d in ti.static(range(3)):
             if not (ti.abs(x[d]) <= 1e30):  # also true for NaN (a velocity's NaN reaches x the same step)
                 bad = 1
-        for p in ti.static(self.planes):
-            slot, axis, sign, plane = ti.static(p)
-            if sign * (x[axis] - plane) < 0:
-                bad = 1
+        if self.walls.beyond(x):
+            bad = 1
         if bad:
             ti.atomic_max(self.runaway_slot[None], i + 1)
 

@@ -5,6 +5,40 @@ import math
 
 DENSE_CELLS_PER_SPHERE = 16  # a dense build prefix-sums every cell: this bound keeps that pass small
 
+# Fields are allocated in sizes that many cases share, so that cases of one shape (the
+# same species count, grid layout, walls and options, and sizes in the same bracket)
+# compile the same kernels: Taichi's cache key names each field's shape, and numbers
+# (the box, the materials, gravity, the radii) reach the kernels through fields.  A
+# case uses the first ``count`` sphere slots, list entries and cells; the rest wait.
+SPHERE_SLOTS_AT_LEAST = 4096
+LIST_SLOTS_AT_LEAST = 64
+
+
+def allocated(count: int, at_least: int = 1) -> int:
+    """The allocated size for ``count`` entries: the power of two at or above it, at
+    least ``at_least``."""
+    return max(at_least, 1 << max(0, math.ceil(math.log2(max(count, 1)))))
+
+
+def sphere_slots(count: int) -> int:
+    """Sphere slots allocated for ``count`` spheres."""
+    return allocated(count, SPHERE_SLOTS_AT_LEAST)
+
+
+def list_slots(capacity: int) -> int:
+    """Entries allocated per neighbour list for a capacity of ``capacity``: every one
+    is usable, so a list overflows only beyond them."""
+    return allocated(capacity, LIST_SLOTS_AT_LEAST)
+
+
+def cell_slots(layout: str, cells: int, count: int) -> int:
+    """Cells (dense) or hash buckets allocated for a grid of ``cells`` used cells or
+    buckets and ``count`` spheres: the bracket of the sphere slots, so that the
+    automatic layout's every dense grid fits."""
+    slots = sphere_slots(count)
+    shared = DENSE_CELLS_PER_SPHERE * slots if layout == "dense" else bucket_count_for(slots)
+    return max(allocated(cells), shared)
+
 
 def bucket_count_for(n: int) -> int:
     return max(1024, 1 << math.ceil(math.log2(2 * n)))

@@ -13,10 +13,13 @@ class ParticleState:
     torque, radius, dry radius (before soaking), dry mass, mass, moment of inertia,
     species.  SI units throughout."""
 
-    def __init__(self, count: int, alloc, dtype=float):
+    def __init__(self, count: int, alloc, dtype=float, slots: int | None = None):
         if count <= 0:
             raise ValueError("a state needs at least one particle")
+        # count: the spheres of the case; slots: the fields' length (sizing.sphere_slots,
+        # at least count), the slots past count unused.
         self.count = count
+        self.slots = max(count, slots or count)
         vec = lambda: ti.Vector.field(3, dtype)
         self.x, self.v, self.omega, self.force, self.torque = vec(), vec(), vec(), vec(), vec()
         self.radius = ti.field(dtype)
@@ -30,9 +33,9 @@ class ParticleState:
         self.ident = ti.field(ti.i32)
         # What a contact reads of its partner j sits together (one record per sphere),
         # and so do the loads a contact writes.
-        alloc.place(count, self.x, self.v, self.omega, self.radius, self.mass, self.species)
-        alloc.place(count, self.force, self.torque)
-        alloc.place(count, self.dry_radius, self.dry_mass, self.inertia, self.ident)
+        alloc.place(self.slots, self.x, self.v, self.omega, self.radius, self.mass, self.species)
+        alloc.place(self.slots, self.force, self.torque)
+        alloc.place(self.slots, self.dry_radius, self.dry_mass, self.inertia, self.ident)
         # Spheres 0..active-1 take part; the rest wait (a layered bed adds its upper
         # layers later without a new state).
         self.active = alloc.field(ti.i32)
@@ -43,13 +46,14 @@ class ParticleState:
         self.active[None] = self.count
 
     def load(self, x, v, omega, radius, dry_radius, dry_mass, mass, species):
+        """Every sphere's values (arrays of ``count`` rows), in id order."""
         inertia = sphere_inertia_host(np.asarray(mass, float), np.asarray(radius, float))
         for f, values in ((self.x, x), (self.v, v), (self.omega, omega), (self.radius, radius),
                           (self.dry_radius, dry_radius), (self.dry_mass, dry_mass), (self.mass, mass),
                           (self.inertia, inertia)):
-            f.from_numpy(np.asarray(values, dtype=host_real()))
-        self.species.from_numpy(np.asarray(species, dtype=np.int32))
-        self.ident.from_numpy(np.arange(self.count, dtype=np.int32))
+            f.from_numpy(self.padded(np.asarray(values, dtype=host_real())))
+        self.species.from_numpy(self.padded(np.asarray(species, dtype=np.int32)))
+        self.ident.from_numpy(np.arange(self.slots, dtype=np.int32))
         self.force.fill(0.0)
         self.torque.fill(0.0)
 
@@ -83,6 +87,15 @@ class ParticleState:
                           np.ascontiguousarray(mass, dtype=real),
                           np.ascontiguousarray(species, dtype=np.int32))
         self.active[None] = start + n
+
+    def padded(self, values: np.ndarray) -> np.ndarray:
+        """Per-sphere values of ``count`` (or fewer) rows as the fields' ``slots`` rows,
+        zeros after them."""
+        if len(values) == self.slots:
+            return values
+        out = np.zeros((self.slots,) + values.shape[1:], dtype=values.dtype)
+        out[:len(values)] = values
+        return out
 
     def checkpoint_fields(self) -> dict:
         """Every field a checkpoint must restore (checkpoint.py), by name."""

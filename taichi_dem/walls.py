@@ -1,6 +1,8 @@
 """Sphere-wall contacts: the box's planar walls, through the same contact law.
 
-A wall is a plane of the box (``x-`` is the plane x = lower.x, facing +x).  It has
+A wall is a plane of the box (``x-`` is the plane x = lower.x, facing +x): which walls
+the box has, each one's axis and facing are compile-time, the planes' coordinates a
+field (``plane``), so that boxes of other sizes share the kernels.  A wall has
 infinite mass and radius: R* = r, m* = m, and the wall's material gives Y*, G*,
 restitution and friction.  The overlap is d = r - (distance from centre to plane);
 the normal points from the wall into the box.
@@ -34,11 +36,15 @@ def wall_planes(box) -> list[tuple[int, int, int, float]]:
 @ti.data_oriented
 class Walls:
     def __init__(self, box, contact, state, alloc, listed: bool = True):
-        self.planes = tuple(wall_planes(box))
+        planes = wall_planes(box)
+        # (slot, axis, inward sign) of each wall the box has, and the planes' coordinates
+        self.faces = tuple((slot, axis, sign) for slot, axis, sign, _ in planes)
+        self.plane_coordinates = {slot: coordinate for slot, _, _, coordinate in planes}
+        self.plane = alloc.field(float, len(WALL_NAMES))
         self.contact = contact
         self.state = state
-        self.springs = alloc.vector(3, float, (state.count, len(WALL_NAMES)))
-        self.near = alloc.field(ti.i32, state.count)
+        self.springs = alloc.vector(3, float, (state.slots, len(WALL_NAMES)))
+        self.near = alloc.field(ti.i32, state.slots)
         # listed: check only the walls listed at the build (contact.skip_far_walls);
         # otherwise every wall every step.
         self.listed_only = listed
@@ -48,6 +54,8 @@ class Walls:
         self.build_records = [self.near]
 
     def initialise(self) -> None:
+        for slot, coordinate in self.plane_coordinates.items():
+            self.plane[slot] = coordinate
         self.forget()
 
     def checkpoint_fields(self) -> dict:
@@ -66,11 +74,11 @@ class Walls:
         listed = -1
         if ti.static(self.listed_only):
             listed = self.near[i]
-        for p in ti.static(self.planes):
-            slot, axis, sign, plane = ti.static(p)
+        for face in ti.static(self.faces):
+            slot, axis, sign = ti.static(face)
             if (listed >> slot) & 1:
                 r = self.state.radius[i]
-                overlap, n = geometry.wall_overlap(self.state.x[i], r, axis, sign, plane)
+                overlap, n = geometry.wall_overlap(self.state.x[i], r, axis, sign, self.plane[slot])
                 if overlap > 0:
                     pair = self.contact.sphere_wall(self.state.species[i], r, self.state.mass[i])
                     force, f_t, arm_i, _arm_wall, spring = self.contact.force(
@@ -84,14 +92,24 @@ class Walls:
                     self.springs[i, slot] = history.separated_spring()
 
     @ti.func
+    def beyond(self, x) -> ti.i32:
+        """1 if position x lies beyond a wall of the box (outside it)."""
+        out = 0
+        for face in ti.static(self.faces):
+            slot, axis, sign = ti.static(face)
+            if sign * (x[axis] - self.plane[slot]) < 0:
+                out = 1
+        return out
+
+    @ti.func
     def list_near_walls(self, i, skin):
         """List the walls within r + 2 skin of sphere i; a far wall's spring is zero
         (it is not touched)."""
         near = 0
         reach = self.state.radius[i] + 2.0 * skin
-        for p in ti.static(self.planes):
-            slot, axis, sign, plane = ti.static(p)
-            if sign * (self.state.x[i][axis] - plane) < reach:
+        for face in ti.static(self.faces):
+            slot, axis, sign = ti.static(face)
+            if sign * (self.state.x[i][axis] - self.plane[slot]) < reach:
                 near |= 1 << slot
             else:
                 self.springs[i, slot] = ti.Vector([0.0, 0.0, 0.0])

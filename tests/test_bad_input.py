@@ -115,11 +115,24 @@ def test_estimate_states_spheres_steps_outputs_and_memory():
     assert work.soak_steps == pytest.approx(2.0 / 1e-7, rel=1e-6)
     assert work.settling_steps == pytest.approx(10.0 / 1e-7, rel=1e-6)  # preparation.max_time
     assert work.steps == work.settling_steps + work.soak_steps
-    assert 0 < work.memory_bytes < 10 * 2 ** 20
     line = work.describe()
     assert "70 spheres" in line and "20,000,000 soaking steps" in line and "MiB" in line
     slow = load_case(_mutated(lambda d: d["time"].update(rayleigh_fraction=1e-6)))
     assert estimate_work(slow).soak_steps > 5e7  # accepted, but the run's cost is in plain sight
+
+
+@pytest.mark.parametrize("data", [generated_case(), generated_case(counts=(3000, 10), box=(0.3, 0.3, 0.5))],
+                         ids=["dense", "hashed"])
+def test_memory_estimate_is_the_engines_allocation_within_a_fifth(data):
+    """The estimate counts the fields as allocated (sizing.py: sphere slots, list
+    entries, cells), not as the case fills them."""
+    from taichi_dem.engine import Engine
+
+    case = load_case(data)
+    engine = Engine(case, case.particle_count())
+    allocated = int(engine.fields.builder.root._cell_size_bytes)
+    engine.close()
+    assert 0.8 < estimate_work(case).memory_bytes / allocated < 1.25
 
 
 def test_estimate_follows_the_engines_capacity_and_layout():

@@ -1,7 +1,10 @@
 """``taichi-dem warm-cache [CASE ...]``: compile a case's kernels into the kernel cache.
 
-Taichi specialises the step's kernels to a case (its box walls, species, list
-capacity and mode are compile-time choices), so the cache holds them per case. This
+Taichi specialises the step's kernels to a case's shape: its species count, grid
+layout, walls, contact options, precision, mode and team, and the bracket of its
+sizes (sphere slots, list entries, cells: sizing.py).  The case's numbers (box,
+materials, gravity, radii, swelling, skin, capacity) are fields, so every case of one
+shape runs on the same compiled kernels: warming one warms them all.  This
 command builds each case's Simulation in memory and runs the work a run launches
 (generation, one settling check, a few soaking steps, a contact count) with the
 settling cut short; nothing is written but the cache (runtime.kernel_cache_dir).

@@ -29,7 +29,7 @@ def sphere_overlap(offset, reach):
 
 
 @ti.func
-def wall_overlap(position, radius, axis: ti.template(), sign: ti.template(), plane: ti.template()):
+def wall_overlap(position, radius, axis: ti.template(), sign: ti.template(), plane):
     """Overlap d = r - (distance from the centre to the plane) (m) of a sphere with the
     wall plane x[axis] = plane facing ``sign`` (+1: into +axis), and the wall's normal
     (pointing into the box).  d <= 0 when they do not touch."""
