@@ -1,0 +1,125 @@
+"""The study, whole: `taichi-dem reproduce` from start to finish, against a baseline.
+
+Each row is one call of `python -m taichi_dem reproduce --seeds N --jobs J` on every
+case of the study's matrix, into an empty study folder with an empty kernel cache
+(`TAICHI_DEM_CACHE`), as on a machine that has never run the study: every shape's
+kernels are compiled by the runs that need them.  The rows of one call of this
+script run one after another on this machine, so a change of load hits both; the
+ratio is the baseline's wall time over this checkout's.
+
+- wall: the whole command (Dask's start, every run, the figures);
+- runs: the sum of the runs' wall times (timings.json: each on one core, process
+  start to end), and of their soaking loops alone (each run.json's `wall_time`);
+- kernels: the files the call left in the kernel cache (one per compiled kernel);
+- load: the 1-minute load average before and after, and its mean over the runs.
+
+    python benchmarks/study_bench.py [--seeds 1] [--jobs 2] [--baseline CHECKOUT]
+                                    # writes docs/study-benchmarks.md
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from startup_bench import _unwrapped  # the docstring's paragraphs as Markdown, as that page writes them
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "study-benchmarks.md"
+RESULTS = ROOT / "benchmarks" / "results" / "study.json"
+
+
+def reproduce(checkout: Path, work: Path, seeds: int, jobs: int) -> dict:
+    """One call of the study in ``checkout`` (its .venv's Python where it has one, else
+    this interpreter with the checkout first on the path), cold kernel cache."""
+    cache, out = work / "cache", work / "study"
+    env = {**os.environ, "TAICHI_DEM_CACHE": str(cache)}
+    env.pop("TAICHI_DEM_COMPILE", None)  # the kernels a user compiles
+    python = checkout / ".venv" / "bin" / "python"
+    if not python.is_file() or checkout == ROOT:
+        python = Path(sys.executable)
+        env["PYTHONPATH"] = str(checkout)
+    command = [str(python), "-m", "taichi_dem", "reproduce", "--seeds", str(seeds), "--jobs", str(jobs),
+               "--dashboard", "none", "--out", str(out)]
+    before = os.getloadavg()[0]
+    started = time.perf_counter()
+    done = subprocess.run(command, cwd=checkout, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - started
+    if done.returncode != 0:
+        raise RuntimeError(f"{checkout}: reproduce failed:\n{done.stdout[-2000:]}\n{done.stderr[-3000:]}")
+    timings = json.loads((out / "timings.json").read_text())
+    runs = timings["runs"]
+    soak = sum(json.loads((out / key / "run.json").read_text()).get("wall_time", 0.0) for key in runs)
+    call = timings["invocations"][-1]
+    return {"checkout": checkout.name, "wall_s": wall, "runs": len(runs),
+            "runs_s": sum(r["wall_s"] for r in runs.values()), "soak_s": soak,
+            "kernels": len(list(cache.glob("*.tic"))), "load_before": before, "load_after": os.getloadavg()[0],
+            "load_mean": call.get("load_average_mean"), "load_max": call.get("load_average_max")}
+
+
+def measure(seeds: int, jobs: int, baseline: Path | None) -> dict:
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, checkout in [("this checkout", ROOT)] + ([("baseline", baseline)] if baseline else []):
+            work = Path(tmp) / label.replace(" ", "_")
+            work.mkdir()
+            rows.append({"label": label, **reproduce(checkout, work, seeds, jobs)})
+            print(rows[-1], flush=True)
+    from taichi_dem.commands.bench import machine  # one description of the machine
+
+    return {"machine": machine(), "seeds": seeds, "jobs": jobs, "rows": rows}
+
+
+def write_doc(data: dict, path: Path = DOC) -> None:
+    rows = data["rows"]
+    table = ["| code | wall (s) | runs | sum of runs (s) | of it soaking (s) | kernels compiled | "
+             "load before / after | load over the runs (mean / max) |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        table.append(f"| {r['label']} ({r['checkout']}) | {r['wall_s']:.0f} | {r['runs']} | {r['runs_s']:.0f} | "
+                     f"{r['soak_s']:.0f} | {r['kernels']} | {r['load_before']:.2f} / {r['load_after']:.2f} | "
+                     f"{r['load_mean']:.2f} / {r['load_max']:.2f} |")
+    lines = []
+    if len(rows) == 2:
+        ours, base = rows
+        lines.append(f"- The whole call: {base['wall_s']:.0f} s -> {ours['wall_s']:.0f} s, "
+                     f"{base['wall_s'] / ours['wall_s']:.2f}x faster; the runs' sum {base['runs_s']:.0f} -> "
+                     f"{ours['runs_s']:.0f} s ({base['runs_s'] / ours['runs_s']:.2f}x), of which soaking "
+                     f"{base['soak_s']:.0f} -> {ours['soak_s']:.0f} s and the rest (start-up, compilation, "
+                     f"preparation, outputs, renders, plots) {base['runs_s'] - base['soak_s']:.0f} -> "
+                     f"{ours['runs_s'] - ours['soak_s']:.0f} s; kernels compiled {base['kernels']} -> "
+                     f"{ours['kernels']}.")
+    path.write_text(
+        "## The study, whole\n\n"
+        "Regenerate with `python benchmarks/study_bench.py [--seeds 1] [--jobs 2] [--baseline CHECKOUT]` "
+        "(benchmarks/results/study.json; `--from-json` rewrites this page from it). "
+        + " ".join(__doc__.split("\n\n")[1].split()) + "\n\n" + _unwrapped(__doc__.split("\n\n")[2]) + "\n\n"
+        f"Machine: {data['machine']}; {data['seeds']} seed(s) per case, {data['jobs']} runs at a time.\n\n"
+        + "\n".join(table) + "\n\n" + "\n".join(lines) + ("\n\n" if lines else "")
+        + "The kernels are compiled per shape of case, not per case (docs/case-file.md, \"Which entries "
+        "compile kernels\"): the study's 21 cases fall into four shapes.\n")
+    print(f"wrote {path}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, default=1)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--baseline", type=Path, help="another checkout of taichi_dem to time the same way")
+    ap.add_argument("--from-json", action="store_true", help="rewrite the page from the saved results")
+    args = ap.parse_args(argv)
+    if args.from_json:
+        data = json.loads(RESULTS.read_text())
+    else:
+        data = measure(args.seeds, args.jobs, args.baseline.resolve() if args.baseline else None)
+        RESULTS.write_text(json.dumps(data, indent=2))
+    write_doc(data)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
