@@ -137,8 +137,9 @@ def write_doc(data: dict, path: Path = DOC) -> None:
         f"Machine: {data['machine']}; {data['steps']} steps per stepping figure.\n\n"
         + "\n".join(table) + "\n\n" + "\n".join(lines) + "\n\n"
         "Taichi keys a compiled kernel by its IR, which names the fields it reads by their number in the "
-        "process, so a kernel compiled for one engine serves a later process that builds the same case "
-        "(`taichi-dem warm-cache`, a second run of a case) but not a second engine in the same process: the "
+        "process and their shapes, so a kernel compiled for one engine serves a later process that builds a "
+        "case of the same shape (`taichi-dem warm-cache`, a second run of a case, another case of that shape: "
+        "docs/case-file.md, \"Which entries compile kernels\") but not a second engine in the same process: the "
         "test suite, which builds hundreds of engines, compiles quick kernels for that reason "
         "(tests/conftest.py), and tests/test_compile_modes.py checks that they agree with the optimised ones "
         "to round-off.\n")

@@ -13,6 +13,9 @@ ratio is the baseline's wall time over this checkout's.
 - kernels: the files the call left in the kernel cache (one per compiled kernel);
 - load: the 1-minute load average before and after, and its mean over the runs.
 
+Two runs share the machine at a time, and which two differs from call to call: one call
+per code does not resolve a tenth of the soaking loops' sum (docs/notes/2026-12-21-shared-kernels.md).
+
     python benchmarks/study_bench.py [--seeds 1] [--jobs 2] [--baseline CHECKOUT]
                                     # writes docs/study-benchmarks.md
 """
@@ -98,6 +101,7 @@ def write_doc(data: dict, path: Path = DOC) -> None:
         "Regenerate with `python benchmarks/study_bench.py [--seeds 1] [--jobs 2] [--baseline CHECKOUT]` "
         "(benchmarks/results/study.json; `--from-json` rewrites this page from it). "
         + " ".join(__doc__.split("\n\n")[1].split()) + "\n\n" + _unwrapped(__doc__.split("\n\n")[2]) + "\n\n"
+        + " ".join(__doc__.split("\n\n")[3].split()) + "\n\n"
         f"Machine: {data['machine']}; {data['seeds']} seed(s) per case, {data['jobs']} runs at a time.\n\n"
         + "\n".join(table) + "\n\n" + "\n".join(lines) + ("\n\n" if lines else "")
         + "The kernels are compiled per shape of case, not per case (docs/case-file.md, \"Which entries "

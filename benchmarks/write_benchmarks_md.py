@@ -73,6 +73,7 @@ DOC_SECTIONS = (
     "bed-accuracy.md",  # speed against accuracy on the SR 2 bed (benchmarks/bed_accuracy.py writes it)
     "liggghts-whole-process.md",  # the user's command against LIGGGHTS's (vs_liggghts.py --whole writes it)
     "startup-benchmarks.md",  # start-up and compilation (startup_bench.py writes it)
+    "study-benchmarks.md",  # the whole study command against a baseline (study_bench.py writes it)
     "liggghts-comparison.md",  # taichi_dem against LIGGGHTS 3.8
     "render-benchmarks.md",  # renders and frame writing
 )
