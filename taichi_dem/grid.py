@@ -460,14 +460,29 @@ class NeighbourGrid:
 
     # ------------------------------------------------------------ host helpers
     def pairs(self):
-        """numpy (M, 2) array of the listed pairs (i < j, slots) and their springs (M, 3)."""
-        active = self.state.active_count
-        counts = self.neighbour_count.to_numpy()[:active]
-        nb = self.neighbours.to_numpy()[:active]
-        sp = self.springs.to_numpy()[:active]
-        mask = np.arange(self.list_entries)[None, :] < counts[:, None]
-        i = np.nonzero(mask)[0]
-        return np.stack([i, nb[mask]], axis=1), sp[mask]
+        """numpy (M, 2) array of the listed pairs (i < j, slots) and their springs (M, 3),
+        slot by slot, each slot's in list order."""
+        from .runtime import host_real
+
+        counts = self.neighbour_count.to_numpy()[:self.state.active_count].astype(np.int64)
+        starts = np.ascontiguousarray(np.cumsum(counts) - counts, dtype=np.int32)
+        pairs = np.zeros((int(counts.sum()), 2), dtype=np.int32)
+        springs = np.zeros((len(pairs), 3), dtype=host_real())
+        if len(pairs):
+            self._gather_pairs(starts, pairs, springs)
+        return pairs.astype(np.int64), springs
+
+    @ti.kernel
+    def _gather_pairs(self, starts: ti.types.ndarray(), pairs: ti.types.ndarray(), springs: ti.types.ndarray()):
+        """The listed entries only (reading whole fields would copy every allocated
+        entry of every list)."""
+        for i in range(starts.shape[0]):
+            for k in range(self.neighbour_count[i]):
+                row = starts[i] + k
+                pairs[row, 0] = i
+                pairs[row, 1] = self.neighbours[i, k]
+                for d in ti.static(range(3)):
+                    springs[row, d] = self.springs[i, k][d]
 
     def permute(self, order: np.ndarray) -> None:
         """Move the sphere in slot order[k] to slot k, for the active slots: every
