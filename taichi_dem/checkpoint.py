@@ -109,7 +109,8 @@ def restore(engine, arrays: dict) -> None:
     arrays = dict(arrays)
     for name in LISTS:  # format 1: lists at their full capacity, as listed entries
         if name in arrays and LIST_COUNT in arrays:
-            arrays[name + LISTED] = arrays.pop(name)[_listed(arrays[LIST_COUNT], arrays[name].shape[1])]
+            full = arrays.pop(name)
+            arrays[name + LISTED] = full[_listed(arrays[LIST_COUNT], full.shape[1])]
     arrays = {name: _pad(values, fields.get(name), engine.state) for name, values in arrays.items()}
     if any(name + LISTED in arrays for name in LISTS):
         counts = arrays.get(LIST_COUNT)

@@ -233,3 +233,36 @@ def test_a_second_signal_while_the_first_stop_is_marked_leaves_the_run_marked_in
 
     monkeypatch.setattr(writers.RunStatusWriter, "finish", signal_again_then_finish)
     assert interrupted_tiny_run(tmp_path / "run")["status"] == "interrupted"
+
+
+def test_a_checkpoint_of_the_older_formats_restores_every_field(tmp_path):
+    """Format 1 (lists at their full capacity) and format 2 as written before the
+    shared sizes (per-sphere rows for the case's spheres, lists of the case's capacity)
+    both restore into the padded engine, field for field."""
+    from taichi_dem import checkpoint
+
+    sim = taichi_dem.Simulation(taichi_dem.load_case(generated_case(counts=(40, 6))))
+    sim.step(40)
+    engine = sim.engine
+    expected = {name: field.to_numpy() for name, field in checkpoint.device_fields(engine).items()}
+    checkpoint.write(tmp_path, engine, {"note": "test"})
+    arrays, host = checkpoint.read(tmp_path)
+    assert host["format"] == checkpoint.FORMAT
+    counts = arrays[checkpoint.LIST_COUNT]
+    assert len(counts) == engine.state.count < engine.state.slots  # the spare slots are not stored
+    full_capacity = {name: checkpoint._expand(arrays[name + checkpoint.LISTED], counts,
+                                              np.zeros((len(counts), engine.capacity)))
+                     for name in checkpoint.LISTS}
+    format_1 = {k: v for k, v in arrays.items() if not k.endswith(checkpoint.LISTED)} | full_capacity
+    for stored in (arrays, format_1):
+        engine.forget_spheres()
+        checkpoint.restore(engine, stored)
+        for name, field in checkpoint.device_fields(engine).items():
+            got, want = field.to_numpy(), expected[name]
+            if checkpoint._per_sphere(field, engine.state):  # the spare slots are never read
+                got, want = got[:engine.state.count], want[:engine.state.count]
+            if name in checkpoint.LISTS:  # nor the entries past a list's count
+                listed = checkpoint._listed(counts, got.shape[1])
+                got, want = got[listed], want[listed]
+            np.testing.assert_array_equal(got, want, err_msg=name)
+    sim.close()
