@@ -49,8 +49,11 @@ def test_a_case_of_the_same_shape_compiles_nothing_and_another_shape_compiles(tm
         before = {p.name for p in cache.glob("*.tic")}
         path = tmp_path / f"{name}.toml"
         path.write_text(tomli_w.dumps({**case, "name": name}))
+        # one thread, as a study's runs: an automatic team would follow the idle cores,
+        # and the team's size is compile-time
         done = subprocess.run([sys.executable, "-m", "taichi_dem", "run", str(path), "--out", str(tmp_path / name),
-                               "--no-progress"], env=env, capture_output=True, text=True, timeout=600)
+                               "--no-progress", "--threads", "1"], env=env, capture_output=True, text=True,
+                              timeout=600)
         assert done.returncode == 0, done.stderr[-3000:]
         return {p.name for p in cache.glob("*.tic")} - before
 
