@@ -35,6 +35,7 @@ import taichi as ti
 
 from .contact import history
 from .errors import CapacityError
+from .runtime import host_real
 from .sizing import (DENSE_CELLS_PER_SPHERE, bucket_count_for, cell_slots, choose_layout,  # noqa: F401
                      dense_cell_limits, estimate_capacity, list_slots, smallest_cell_size)
 
@@ -97,8 +98,8 @@ class NeighbourGrid:
             cell_limits = (1, 1, 1)
             buckets = bucket_count_for(state.count)
             extent = [1.0, 1.0, 1.0]
-        # What initialise writes into the fields below: the case's numbers.
-        self._box = {"origin": list(lower), "extent": extent, "limits": list(cell_limits),
+        # The case's numbers, which initialise writes into the fields below.
+        self._numbers = {"origin": list(lower), "extent": extent, "limits": list(cell_limits),
                      "skin_fraction": skin_fraction, "bucket_count": buckets, "list_capacity": self.capacity}
         self.list_capacity = alloc.field(ti.i32, ())
         self.origin = alloc.vector(3, float, ())
@@ -150,7 +151,7 @@ class NeighbourGrid:
         self.rebuild_count = alloc.field(ti.i32, ())
 
     def initialise(self) -> None:
-        for name, value in self._box.items():
+        for name, value in self._numbers.items():
             getattr(self, name)[None] = value
         self.request_rebuild()
 
@@ -462,8 +463,6 @@ class NeighbourGrid:
     def pairs(self):
         """numpy (M, 2) array of the listed pairs (i < j, slots) and their springs (M, 3),
         slot by slot, each slot's in list order."""
-        from .runtime import host_real
-
         counts = self.neighbour_count.to_numpy()[:self.state.active_count].astype(np.int64)
         starts = np.ascontiguousarray(np.cumsum(counts) - counts, dtype=np.int32)
         pairs = np.zeros((int(counts.sum()), 2), dtype=np.int32)
