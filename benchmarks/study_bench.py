@@ -16,7 +16,7 @@ ratio is the baseline's wall time over this checkout's.
 Two runs share the machine at a time, and which two differs from call to call: one call
 per code does not resolve a tenth of the soaking loops' sum (docs/notes/2026-12-21-shared-kernels.md).
 
-    python benchmarks/study_bench.py [--seeds 1] [--jobs 2] [--baseline CHECKOUT]
+    python benchmarks/study_bench.py [--seeds 1] [--jobs 2] [--baseline CHECKOUT ...]
                                     # writes docs/study-benchmarks.md
 """
 from __future__ import annotations
@@ -41,14 +41,24 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int) -> dict:
     """One call of the study in ``checkout`` (its .venv's Python where it has one, else
     this interpreter with the checkout first on the path), cold kernel cache."""
     cache, out = work / "cache", work / "study"
-    env = {**os.environ, "TAICHI_DEM_CACHE": str(cache)}
+    # TAICHI_DEM_CACHE for a checkout that names its cache; Taichi's own variable for an
+    # older one, which leaves the folder to Taichi's default (a kernel cache shared by
+    # every earlier call would not be cold).
+    env = {**os.environ, "TAICHI_DEM_CACHE": str(cache), "TI_OFFLINE_CACHE_FILE_PATH": str(cache)}
     env.pop("TAICHI_DEM_COMPILE", None)  # the kernels a user compiles
     python = checkout / ".venv" / "bin" / "python"
     if not python.is_file() or checkout == ROOT:
         python = Path(sys.executable)
         env["PYTHONPATH"] = str(checkout)
+    runtime = checkout / "taichi_dem" / "runtime.py"
+    if runtime.is_file() and "TAICHI_DEM_CACHE" in runtime.read_text():
+        del env["TI_OFFLINE_CACHE_FILE_PATH"]  # the checkout passes its cache to ti.init itself
     command = [str(python), "-m", "taichi_dem", "reproduce", "--seeds", str(seeds), "--jobs", str(jobs),
-               "--dashboard", "none", "--out", str(out)]
+               "--out", str(out)]
+    helped = subprocess.run([str(python), "-m", "taichi_dem", "reproduce", "--help"], cwd=checkout, env=env,
+                            capture_output=True, text=True).stdout
+    if "--dashboard" in helped:  # a checkout that runs the study on Dask
+        command += ["--dashboard", "none"]
     before = os.getloadavg()[0]
     started = time.perf_counter()
     done = subprocess.run(command, cwd=checkout, env=env, capture_output=True, text=True)
@@ -59,17 +69,19 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int) -> dict:
     runs = timings["runs"]
     soak = sum(json.loads((out / key / "run.json").read_text()).get("wall_time", 0.0) for key in runs)
     call = timings["invocations"][-1]
-    return {"checkout": checkout.name, "wall_s": wall, "runs": len(runs),
+    commit = subprocess.run(["git", "-C", str(checkout), "log", "-1", "--format=%h %cs"], capture_output=True,
+                            text=True).stdout.strip()
+    return {"checkout": checkout.name, "commit": commit, "wall_s": wall, "runs": len(runs),
             "runs_s": sum(r["wall_s"] for r in runs.values()), "soak_s": soak,
             "kernels": len(list(cache.glob("*.tic"))), "load_before": before, "load_after": os.getloadavg()[0],
             "load_mean": call.get("load_average_mean"), "load_max": call.get("load_average_max")}
 
 
-def measure(seeds: int, jobs: int, baseline: Path | None) -> dict:
+def measure(seeds: int, jobs: int, baselines: list[Path]) -> dict:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for label, checkout in [("this checkout", ROOT)] + ([("baseline", baseline)] if baseline else []):
-            work = Path(tmp) / label.replace(" ", "_")
+        for n, (label, checkout) in enumerate([("this checkout", ROOT)] + [("baseline", b) for b in baselines]):
+            work = Path(tmp) / f"{n}"
             work.mkdir()
             rows.append({"label": label, **reproduce(checkout, work, seeds, jobs)})
             print(rows[-1], flush=True)
@@ -83,13 +95,14 @@ def write_doc(data: dict, path: Path = DOC) -> None:
     table = ["| code | wall (s) | runs | sum of runs (s) | of it soaking (s) | kernels compiled | "
              "load before / after | load over the runs (mean / max) |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        table.append(f"| {r['label']} ({r['checkout']}) | {r['wall_s']:.0f} | {r['runs']} | {r['runs_s']:.0f} | "
+        code = f"{r['checkout']}, {r['commit']}" if r.get("commit") else r["checkout"]
+        table.append(f"| {r['label']} ({code}) | {r['wall_s']:.0f} | {r['runs']} | {r['runs_s']:.0f} | "
                      f"{r['soak_s']:.0f} | {r['kernels']} | {r['load_before']:.2f} / {r['load_after']:.2f} | "
                      f"{r['load_mean']:.2f} / {r['load_max']:.2f} |")
     lines = []
-    if len(rows) == 2:
-        ours, base = rows
-        lines.append(f"- The whole call: {base['wall_s']:.0f} s -> {ours['wall_s']:.0f} s, "
+    ours = rows[0]
+    for base in rows[1:]:
+        lines.append(f"- Against {base['checkout']}: the whole call {base['wall_s']:.0f} s -> {ours['wall_s']:.0f} s, "
                      f"{base['wall_s'] / ours['wall_s']:.2f}x faster; the runs' sum {base['runs_s']:.0f} -> "
                      f"{ours['runs_s']:.0f} s ({base['runs_s'] / ours['runs_s']:.2f}x), of which soaking "
                      f"{base['soak_s']:.0f} -> {ours['soak_s']:.0f} s and the rest (start-up, compilation, "
@@ -98,7 +111,7 @@ def write_doc(data: dict, path: Path = DOC) -> None:
                      f"{ours['kernels']}.")
     path.write_text(
         "## The study, whole\n\n"
-        "Regenerate with `python benchmarks/study_bench.py [--seeds 1] [--jobs 2] [--baseline CHECKOUT]` "
+        "Regenerate with `python benchmarks/study_bench.py [--seeds 1] [--jobs 2] [--baseline CHECKOUT ...]` "
         "(benchmarks/results/study.json; `--from-json` rewrites this page from it). "
         + " ".join(__doc__.split("\n\n")[1].split()) + "\n\n" + _unwrapped(__doc__.split("\n\n")[2]) + "\n\n"
         + " ".join(__doc__.split("\n\n")[3].split()) + "\n\n"
@@ -113,13 +126,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--baseline", type=Path, help="another checkout of taichi_dem to time the same way")
+    ap.add_argument("--baseline", type=Path, action="append", default=[],
+                    help="another checkout of taichi_dem to time the same way (repeatable)")
     ap.add_argument("--from-json", action="store_true", help="rewrite the page from the saved results")
     args = ap.parse_args(argv)
     if args.from_json:
         data = json.loads(RESULTS.read_text())
     else:
-        data = measure(args.seeds, args.jobs, args.baseline.resolve() if args.baseline else None)
+        data = measure(args.seeds, args.jobs, [b.resolve() for b in args.baseline])
         RESULTS.write_text(json.dumps(data, indent=2))
     write_doc(data)
     return 0
