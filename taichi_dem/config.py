@@ -710,7 +710,7 @@ class Work:
         slots = sizing.sphere_slots(self.spheres)
         for what, entries in (("sphere slots", slots),
                               ("neighbour-list entries (sphere slots x list entries)",
-                               slots * sizing.list_slots(self.neighbour_capacity)),
+                               slots * sizing.list_slots(self.neighbour_capacity, self.spheres)),
                               ("wall-spring entries (sphere slots x 6)", slots * 6),
                               (f"{self.grid_layout} grid cells",
                                sizing.cell_slots(self.grid_layout, self.grid_cells, self.spheres))):
@@ -754,7 +754,7 @@ def estimate_work(case: Case) -> Work:
     state = 20 * real + 2 * index
     walls = 18 * real + index
     swelling = 6 * real + index
-    grid = 4 * index + 4 * real + 2 * sizing.list_slots(capacity) * (index + 3 * real)
+    grid = 4 * index + 4 * real + 2 * sizing.list_slots(capacity, n) * (index + 3 * real)
     twins = state + walls + index if layout == "dense" else 0
     host = 2 * (11 * 8 + 2 * 8)
     memory = (sizing.sphere_slots(n) * (state + walls + swelling + grid + twins) + n * host

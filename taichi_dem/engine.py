@@ -114,7 +114,10 @@ class Engine:
         launcher = lambda phases, **kw: Launcher(self.state, phases, self.halted, self.fields,
                                                  workers=self.workers, cost=self.slot_cost, **kw)
         self.stepper = launcher(self.step_phases())
-        self.loader = launcher(self.load_phases(), counts_steps=False)
+        # A fresh build alone; compute_loads then takes the loads from a step of length
+        # zero, so the pair law is compiled once, in the step (its compilation is most
+        # of a shape's).
+        self.builder = launcher((Group("rebuild", self.rebuild()),), counts_steps=False)
         self.fields.finalize()
         self.gravity[None] = list(case.gravity)
         for part in (self.state, self.contact, self.walls, self.grid, self.swelling, self.runaway):
@@ -144,15 +147,6 @@ class Engine:
                 Phase("pair_forces", EACH, self.pair_forces),
                 Phase("collect_partner_loads", LOCAL, self.collect_partner_loads),
                 Phase("half_kick", LOCAL, self.half_kick))
-
-    def load_phases(self) -> tuple:
-        """Forces and torques of the current state: a fresh build first (the walls'
-        forces read the walls' lists), then the loads, with dt = 0."""
-        return (Group("rebuild", self.rebuild()),
-                Phase("reset_loads", LOCAL, self.reset_loads),
-                Phase("wall_forces", LOCAL, self.wall_forces),
-                Phase("pair_forces", EACH, self.pair_forces),
-                Phase("collect_partner_loads", LOCAL, self.collect_partner_loads))
 
     # ------------------------------------------------------------ phases
     @ti.func
@@ -248,8 +242,15 @@ class Engine:
     # ------------------------------------------------------------ host API
     def compute_loads(self) -> None:
         """Rebuild the lists and evaluate forces for the current positions (needed
-        before the first step, and after state is loaded or spheres are added)."""
-        self.launch(self.loader, 1, 0.0, 0.0, False)
+        before the first step, and after state is loaded or spheres are added): a
+        fresh build, then one step of length zero, swelling off.  Its kicks and drift
+        move nothing (dt = 0), its springs advance by nothing, and its build is not
+        due (the lists are fresh), so what it changes is the loads: the walls' and
+        the pairs', summed in the order a step sums them.  The step count is kept."""
+        self.launch(self.builder, 1, 0.0, 0.0, False)
+        steps_done = int(self.stepper.steps_done[None])
+        self.launch(self.stepper, 1, 0.0, 0.0, False)
+        self.stepper.count_from(steps_done)
 
     def advance(self, steps: int, soak_start: float, dt: float, swelling_on: bool,
                 steps_done_before: int = 0) -> None:

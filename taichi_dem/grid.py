@@ -87,7 +87,7 @@ class NeighbourGrid:
         # A list holds up to ``capacity`` pairs (the case's, a field); its allocated
         # entries are that rounded up to a shared size.
         self.capacity = int(capacity)
-        self.list_entries = list_slots(self.capacity)
+        self.list_entries = list_slots(self.capacity, state.count)
         smallest_cell = smallest_cell_size(radii, skin_fraction)
         self.layout = choose_layout(layout, state.count, lower, upper, smallest_cell)
         if self.layout == "dense":

@@ -12,6 +12,11 @@ DENSE_CELLS_PER_SPHERE = 16  # a dense build prefix-sums every cell: this bound 
 # case uses the first ``count`` sphere slots, list entries and cells; the rest wait.
 SPHERE_SLOTS_AT_LEAST = 4096
 LIST_SLOTS_AT_LEAST = 64
+# The lists of a small bed get entries up to this many in all (256 per slot at 4096
+# slots), so that beds of any size ratio up to 4 share one list size: the lists are
+# column-major (grid.py), so unused entries are never visited, and cost memory only
+# (at most this many entries' index and spring, twice: 59 MB in f64).
+LIST_ENTRIES_IN_ALL = 1 << 20
 
 
 def allocated(count: int, at_least: int = 1) -> int:
@@ -25,10 +30,11 @@ def sphere_slots(count: int) -> int:
     return allocated(count, SPHERE_SLOTS_AT_LEAST)
 
 
-def list_slots(capacity: int) -> int:
-    """Entries allocated per neighbour list for a capacity of ``capacity``: every one
-    is usable, so a list overflows only beyond them."""
-    return allocated(capacity, LIST_SLOTS_AT_LEAST)
+def list_slots(capacity: int, count: int) -> int:
+    """Entries allocated per neighbour list for a capacity of ``capacity`` in a bed of
+    ``count`` spheres: the capacity's bracket, and at least LIST_ENTRIES_IN_ALL over
+    the sphere slots.  A list overflows at the case's capacity, not at these."""
+    return allocated(capacity, max(LIST_SLOTS_AT_LEAST, LIST_ENTRIES_IN_ALL // sphere_slots(count)))
 
 
 def cell_slots(layout: str, cells: int, count: int) -> int:
@@ -50,10 +56,12 @@ def dense_cell_limits(lower, upper, smallest_cell: float) -> tuple[int, int, int
 
 
 def choose_layout(requested: str, count: int, lower, upper, smallest_cell: float) -> str:
+    """"dense" where the box's cells fit the cells a dense grid allocates for the bed
+    anyway (cell_slots: 16 per sphere slot), else "hashed"."""
     if requested != "auto":
         return requested
     limits = dense_cell_limits(lower, upper, smallest_cell)
-    return "dense" if math.prod(limits) <= DENSE_CELLS_PER_SPHERE * max(count, 128) else "hashed"
+    return "dense" if math.prod(limits) <= DENSE_CELLS_PER_SPHERE * sphere_slots(count) else "hashed"
 
 
 def smallest_cell_size(radii, skin_fraction: float) -> float:

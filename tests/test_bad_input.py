@@ -121,7 +121,7 @@ def test_estimate_states_spheres_steps_outputs_and_memory():
     assert estimate_work(slow).soak_steps > 5e7  # accepted, but the run's cost is in plain sight
 
 
-@pytest.mark.parametrize("data", [generated_case(), generated_case(counts=(3000, 10), box=(0.3, 0.3, 0.5))],
+@pytest.mark.parametrize("data", [generated_case(), generated_case(counts=(3000, 10), box=(0.6, 0.6, 0.5))],
                          ids=["dense", "hashed"])
 def test_memory_estimate_is_the_engines_allocation_within_a_fifth(data):
     """The estimate counts the fields as allocated (sizing.py: sphere slots, list
@@ -138,7 +138,7 @@ def test_memory_estimate_is_the_engines_allocation_within_a_fifth(data):
 def test_estimate_follows_the_engines_capacity_and_layout():
     from taichi_dem import grid
 
-    for data in (generated_case(), generated_case(counts=(3000, 10), box=(0.3, 0.3, 0.5)),
+    for data in (generated_case(), generated_case(counts=(3000, 10), box=(0.6, 0.6, 0.5)),
                  _mutated(lambda d: d.update(contact={"skin_fraction": 2.0}))):
         case = load_case(data)
         work = estimate_work(case)

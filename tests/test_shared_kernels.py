@@ -64,3 +64,25 @@ def test_a_case_of_the_same_shape_compiles_nothing_and_another_shape_compiles(tm
     increment = first_case()
     increment["contact"]["tangential"] = "increment"
     assert len(run("increment", increment)) > 0
+
+
+def test_the_studys_cases_are_one_shape():
+    """Every case of the study's matrix runs on one grid layout with the same
+    allocated sizes, species count and walls, so that a study on an empty cache
+    compiles one set of kernels (the run above shows that such cases share them)."""
+    from taichi_dem import sizing
+    from taichi_dem.catalog import resolve_case
+    from taichi_dem.config import estimate_work, load_case
+    from taichi_dem.study.matrix import cases_by_group
+
+    shapes = {}
+    for specs in cases_by_group().values():
+        for spec in specs:
+            case = load_case(resolve_case(spec.name))
+            work = estimate_work(case)
+            shapes[spec.name] = (work.grid_layout, sizing.sphere_slots(work.spheres),
+                                 sizing.list_slots(work.neighbour_capacity, work.spheres),
+                                 sizing.cell_slots(work.grid_layout, work.grid_cells, work.spheres),
+                                 len(case.species), tuple(case.box.walls), case.contact.tangential)
+    assert len(shapes) == 21
+    assert set(shapes.values()) == {("dense", 4096, 256, 65536, 2, ("x-", "x+", "y-", "y+", "z-", "z+"), "history")}

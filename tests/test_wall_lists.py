@@ -95,3 +95,52 @@ def test_a_host_renumbering_moves_the_wall_marks_with_the_spheres(grid):
     every = soak_pair(False, particles, 400, swap_after=10, grid=grid)
     assert every["v"][0, 2] > 0  # it bounced
     np.testing.assert_allclose(listed["v"], every["v"], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("mode", ["fused", "parallel"])
+@pytest.mark.parametrize("skip", [True, False])
+def test_the_loads_before_the_first_step_are_the_resting_contacts_hertz_forces(skip, mode):
+    """An explicit bed is loaded, its lists built and its loads taken (compute_loads)
+    before the first step: a sphere resting on the floor and a second one resting on
+    it get their weights plus the Hertz forces of both overlaps, worked by hand, and
+    nothing moves: not a position, not a velocity, not the step count."""
+    import math
+
+    from builders import STIFF, mass_of
+
+    r, floor, wall_overlap, pair_overlap, g = 2e-3, -0.1, 2e-5, 3e-5, 9.81
+    low = floor + r - wall_overlap
+    parts = [sphere((0.0, 0.0, low)), sphere((0.0, 0.0, low + 2 * r - pair_overlap)), sphere((0.05, 0.05, 0.0))]
+    case = explicit_case(parts, radius=r, gravity=(0.0, 0.0, -g), walls=["z-"],
+                         contact={"skip_far_walls": skip}, execution={"mode": mode})
+    sim = taichi_dem.Simulation(taichi_dem.load_case(case))
+    engine = sim.engine
+    slot = {int(k): s for s, k in enumerate(engine.state.ids())}
+    loaded = engine.state.force.to_numpy()  # the loads the bed's loading took
+    before = {name: getattr(engine.state, name).to_numpy() for name in ("x", "v", "omega")}
+    steps = int(engine.stepper.steps_done[None])
+    engine.compute_loads()  # again, from the state as loaded: the same loads
+    force = engine.state.force.to_numpy()
+    np.testing.assert_array_equal(force, loaded)
+    for name, values in before.items():
+        np.testing.assert_array_equal(getattr(engine.state, name).to_numpy(), values)
+    assert int(engine.stepper.steps_done[None]) == steps
+
+    def youngs(a, b):
+        return 1.0 / ((1 - a["poisson_ratio"] ** 2) / a["youngs_modulus"] + (1 - b["poisson_ratio"] ** 2)
+                      / b["youngs_modulus"])
+
+    weight = mass_of(r, STIFF["density"]) * g
+    on_floor = 4 / 3 * youngs(STIFF, WALL) * math.sqrt(r * wall_overlap) * wall_overlap
+    on_pair = 4 / 3 * youngs(STIFF, STIFF) * math.sqrt(r / 2 * pair_overlap) * pair_overlap
+    np.testing.assert_allclose(force[slot[0]], [0.0, 0.0, on_floor - on_pair - weight], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(force[slot[1]], [0.0, 0.0, on_pair - weight], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(force[slot[2]], [0.0, 0.0, -weight], rtol=1e-12)
+    # the far sphere set down on the floor from outside: its loads come from fresh
+    # lists, the walls' included, not from the lists of where it was
+    x = engine.state.x.to_numpy()
+    x[slot[2]] = (0.05, 0.05, low)
+    engine.state.x.from_numpy(x)
+    engine.compute_loads()
+    np.testing.assert_allclose(engine.state.force.to_numpy()[slot[2]], [0.0, 0.0, on_floor - weight], rtol=1e-9)
+    sim.close()
