@@ -14,9 +14,11 @@ warm-cache` does), prepares it and steps it, on one worker:
   falling: a cost to compare between rows, not the settled bed's).
 
 Rows: the default ("optimised" kernels, the front end's memos of kernel_source.py on),
-`TAICHI_DEM_COMPILE=quick` (what the test suite compiles), and the memos off.
+`TAICHI_DEM_COMPILE=quick` (what the test suite compiles), and the memos off; with
+`--baseline CHECKOUT`, also the default's cold and warm rows of that checkout's code,
+in the same script run.
 
-    python benchmarks/startup_bench.py [--steps 2000]   # writes docs/startup-benchmarks.md
+    python benchmarks/startup_bench.py [--steps 2000] [--baseline CHECKOUT]   # writes docs/startup-benchmarks.md
 """
 from __future__ import annotations
 
@@ -70,20 +72,21 @@ print(json.dumps({"compile": compile_mode(), "memos": memos, "front_end_s": fron
 """
 
 
-def child(memos: bool, compile_mode: str, cache: Path, steps: int) -> dict:
-    env = {**os.environ, "TAICHI_DEM_CACHE": str(cache), "TAICHI_DEM_COMPILE": compile_mode}
+def child(memos: bool, compile_mode: str, cache: Path, steps: int, checkout: Path = ROOT) -> dict:
+    env = {**os.environ, "TAICHI_DEM_CACHE": str(cache), "TAICHI_DEM_COMPILE": compile_mode,
+           "PYTHONPATH": str(checkout)}
     done = subprocess.run([sys.executable, "-c", CHILD, "on" if memos else "off", str(steps)], env=env,
-                          capture_output=True, text=True, cwd=ROOT)
+                          capture_output=True, text=True, cwd=checkout)
     if done.returncode != 0:
         raise RuntimeError(done.stderr[-3000:])
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return {**json.loads(done.stdout.strip().splitlines()[-1]), "code": checkout.name}
 
 
 def load() -> float:
     return os.getloadavg()[0]
 
 
-def measure(steps: int) -> dict:
+def measure(steps: int, baseline: Path | None = None) -> dict:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for compile_mode in ("optimised", "quick"):
@@ -97,6 +100,11 @@ def measure(steps: int) -> dict:
         r = child(False, "optimised", Path(tmp) / "optimised", steps)
         rows.append({**r, "cache": "warm", "load_before": before, "load_after": load()})
         print(rows[-1], flush=True)
+        for cache_state in ("cold", "warm") if baseline else ():
+            before = load()
+            r = child(True, "optimised", Path(tmp) / "baseline", steps, baseline)
+            rows.append({**r, "cache": cache_state, "load_before": before, "load_after": load()})
+            print(rows[-1], flush=True)
     from taichi_dem.commands.bench import machine  # one description of the machine
 
     return {"machine": machine(), "steps": steps, "rows": rows}
@@ -104,15 +112,17 @@ def measure(steps: int) -> dict:
 
 def write_doc(data: dict, path: Path = DOC) -> None:
     rows = data["rows"]
-    table = ["| kernels | front-end memos | kernel cache | load before / after | front end (CPU s) | "
-             "to the first steps (s) | stepping (us/step) |", "|---|---|---|---|---|---|---|"]
+    ours = ROOT.name
+    table = ["| code | kernels | front-end memos | kernel cache | load before / after | front end (CPU s) | "
+             "to the first steps (s) | stepping (us/step) |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        table.append(f"| {r['compile']} | {'on' if r['memos'] else 'off'} | {r['cache']} | "
+        table.append(f"| {r.get('code', ours)} | {r['compile']} | {'on' if r['memos'] else 'off'} | {r['cache']} | "
                      f"{r['load_before']:.2f} / {r['load_after']:.2f} | {r['front_end_s']:.2f} | "
                      f"{r['first_steps_s']:.2f} | {r['step_us']:.0f} |")
 
-    def pick(compile_mode, cache, memos=True):
-        return next(r for r in rows if r["compile"] == compile_mode and r["cache"] == cache and r["memos"] == memos)
+    def pick(compile_mode, cache, memos=True, code=ours):
+        return next(r for r in rows if r["compile"] == compile_mode and r["cache"] == cache and r["memos"] == memos
+                    and r.get("code", ours) == code)
 
     opt_cold, opt_warm = pick("optimised", "cold"), pick("optimised", "warm")
     quick_cold, quick_warm = pick("quick", "cold"), pick("quick", "warm")
@@ -129,6 +139,12 @@ def write_doc(data: dict, path: Path = DOC) -> None:
         f"({bare['front_end_s'] / opt_warm['front_end_s']:.1f}x), to the first steps {bare['first_steps_s']:.2f} -> "
         f"{opt_warm['first_steps_s']:.2f} s with a warm cache.",
     ]
+    for code in sorted({r.get("code", ours) for r in rows} - {ours}):
+        cold, warm = pick("optimised", "cold", code=code), pick("optimised", "warm", code=code)
+        lines.append(f"- Against {code} (optimised, same script run): to the first steps cold "
+                     f"{cold['first_steps_s']:.1f} -> {opt_cold['first_steps_s']:.1f} s, warm "
+                     f"{warm['first_steps_s']:.2f} -> {opt_warm['first_steps_s']:.2f} s; compiling "
+                     f"{cold['first_steps_s'] - warm['first_steps_s']:.1f} -> {compile_opt:.1f} s.")
     path.write_text(
         "## Start-up and compilation\n\n"
         "Regenerate with `python benchmarks/startup_bench.py` (benchmarks/results/startup.json; "
@@ -156,11 +172,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--from-json", action="store_true", help="rewrite the page from the saved results")
+    ap.add_argument("--baseline", type=Path, help="another checkout of taichi_dem: its default rows beside ours")
     args = ap.parse_args(argv)
     if args.from_json:
         data = json.loads(RESULTS.read_text())
     else:
-        data = measure(args.steps)
+        data = measure(args.steps, args.baseline.resolve() if args.baseline else None)
         RESULTS.write_text(json.dumps(data, indent=2))
     write_doc(data)
     return 0

@@ -63,10 +63,12 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int) -> dict:
     started = time.perf_counter()
     done = subprocess.run(command, cwd=checkout, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - started
-    if done.returncode != 0:
+    if done.returncode != 0 and not (out / "timings.json").is_file():
         raise RuntimeError(f"{checkout}: reproduce failed:\n{done.stdout[-2000:]}\n{done.stderr[-3000:]}")
+    if done.returncode != 0:  # some runs failed: the row says how many, and their time is not in its sums
+        print(f"{checkout}: reproduce exited {done.returncode}:\n{done.stderr[-2000:]}", file=sys.stderr)
     timings = json.loads((out / "timings.json").read_text())
-    runs = timings["runs"]
+    runs = timings["runs"]  # the complete runs
     soak = sum(json.loads((out / key / "run.json").read_text()).get("wall_time", 0.0) for key in runs)
     call = timings["invocations"][-1]
     commit = subprocess.run(["git", "-C", str(checkout), "log", "-1", "--format=%h %cs"], capture_output=True,
@@ -118,7 +120,7 @@ def write_doc(data: dict, path: Path = DOC) -> None:
         f"Machine: {data['machine']}; {data['seeds']} seed(s) per case, {data['jobs']} runs at a time.\n\n"
         + "\n".join(table) + "\n\n" + "\n".join(lines) + ("\n\n" if lines else "")
         + "The kernels are compiled per shape of case, not per case (docs/case-file.md, \"Which entries "
-        "compile kernels\"): the study's 21 cases fall into four shapes.\n")
+        "compile kernels\"): the study's 21 cases are one shape.\n")
     print(f"wrote {path}")
 
 
