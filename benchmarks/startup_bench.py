@@ -73,13 +73,26 @@ print(json.dumps({"compile": compile_mode(), "memos": memos, "front_end_s": fron
 
 
 def child(memos: bool, compile_mode: str, cache: Path, steps: int, checkout: Path = ROOT) -> dict:
-    env = {**os.environ, "TAICHI_DEM_CACHE": str(cache), "TAICHI_DEM_COMPILE": compile_mode,
-           "PYTHONPATH": str(checkout)}
+    """One row's process, on ``checkout``'s code (a baseline needs the child's imports:
+    the front-end memos, warm-cache's short settling, ``execution.workers``)."""
+    # Taichi's own variable too, for a checkout that does not name its cache (it would
+    # compile into Taichi's default folder, which earlier calls have warmed)
+    env = {**os.environ, "TAICHI_DEM_CACHE": str(cache), "TI_OFFLINE_CACHE_FILE_PATH": str(cache),
+           "TAICHI_DEM_COMPILE": compile_mode,
+           "PYTHONPATH": os.pathsep.join([str(checkout)] + [p for p in [os.environ.get("PYTHONPATH")] if p])}
+    if "TAICHI_DEM_CACHE" in (checkout / "taichi_dem" / "runtime.py").read_text():
+        del env["TI_OFFLINE_CACHE_FILE_PATH"]  # it passes its cache to ti.init itself
     done = subprocess.run([sys.executable, "-c", CHILD, "on" if memos else "off", str(steps)], env=env,
                           capture_output=True, text=True, cwd=checkout)
     if done.returncode != 0:
-        raise RuntimeError(done.stderr[-3000:])
-    return {**json.loads(done.stdout.strip().splitlines()[-1]), "code": checkout.name}
+        raise RuntimeError(f"{checkout}: {done.stderr[-3000:]}")
+    return {**json.loads(done.stdout.strip().splitlines()[-1]), "code": _commit(checkout), "ours": checkout == ROOT}
+
+
+def _commit(checkout: Path) -> str:
+    named = subprocess.run(["git", "-C", str(checkout), "log", "-1", "--format=%h %cs"], capture_output=True,
+                           text=True).stdout.strip()
+    return named or checkout.name
 
 
 def load() -> float:
@@ -89,6 +102,11 @@ def load() -> float:
 def measure(steps: int, baseline: Path | None = None) -> dict:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
+        for cache_state in ("cold", "warm") if baseline else ():  # first: a baseline that fails, fails early
+            before = load()
+            r = child(True, "optimised", Path(tmp) / "baseline", steps, baseline)
+            rows.append({**r, "cache": cache_state, "load_before": before, "load_after": load()})
+            print(rows[-1], flush=True)
         for compile_mode in ("optimised", "quick"):
             cache = Path(tmp) / compile_mode
             for cache_state in ("cold", "warm"):
@@ -100,11 +118,6 @@ def measure(steps: int, baseline: Path | None = None) -> dict:
         r = child(False, "optimised", Path(tmp) / "optimised", steps)
         rows.append({**r, "cache": "warm", "load_before": before, "load_after": load()})
         print(rows[-1], flush=True)
-        for cache_state in ("cold", "warm") if baseline else ():
-            before = load()
-            r = child(True, "optimised", Path(tmp) / "baseline", steps, baseline)
-            rows.append({**r, "cache": cache_state, "load_before": before, "load_after": load()})
-            print(rows[-1], flush=True)
     from taichi_dem.commands.bench import machine  # one description of the machine
 
     return {"machine": machine(), "steps": steps, "rows": rows}
@@ -112,17 +125,20 @@ def measure(steps: int, baseline: Path | None = None) -> dict:
 
 def write_doc(data: dict, path: Path = DOC) -> None:
     rows = data["rows"]
-    ours = ROOT.name
+    def is_ours(r):
+        return r.get("ours", True)  # results from before the baseline rows are all ours
+
     table = ["| code | kernels | front-end memos | kernel cache | load before / after | front end (CPU s) | "
              "to the first steps (s) | stepping (us/step) |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        table.append(f"| {r.get('code', ours)} | {r['compile']} | {'on' if r['memos'] else 'off'} | {r['cache']} | "
+        code = r.get("code", "") + ("" if is_ours(r) else " (baseline)")
+        table.append(f"| {code} | {r['compile']} | {'on' if r['memos'] else 'off'} | {r['cache']} | "
                      f"{r['load_before']:.2f} / {r['load_after']:.2f} | {r['front_end_s']:.2f} | "
                      f"{r['first_steps_s']:.2f} | {r['step_us']:.0f} |")
 
-    def pick(compile_mode, cache, memos=True, code=ours):
+    def pick(compile_mode, cache, memos=True, ours=True):
         return next(r for r in rows if r["compile"] == compile_mode and r["cache"] == cache and r["memos"] == memos
-                    and r.get("code", ours) == code)
+                    and is_ours(r) == ours)
 
     opt_cold, opt_warm = pick("optimised", "cold"), pick("optimised", "warm")
     quick_cold, quick_warm = pick("quick", "cold"), pick("quick", "warm")
@@ -139,9 +155,9 @@ def write_doc(data: dict, path: Path = DOC) -> None:
         f"({bare['front_end_s'] / opt_warm['front_end_s']:.1f}x), to the first steps {bare['first_steps_s']:.2f} -> "
         f"{opt_warm['first_steps_s']:.2f} s with a warm cache.",
     ]
-    for code in sorted({r.get("code", ours) for r in rows} - {ours}):
-        cold, warm = pick("optimised", "cold", code=code), pick("optimised", "warm", code=code)
-        lines.append(f"- Against {code} (optimised, same script run): to the first steps cold "
+    if not all(is_ours(r) for r in rows):
+        cold, warm = pick("optimised", "cold", ours=False), pick("optimised", "warm", ours=False)
+        lines.append(f"- Against the baseline {cold['code']} (optimised, same script run): to the first steps cold "
                      f"{cold['first_steps_s']:.1f} -> {opt_cold['first_steps_s']:.1f} s, warm "
                      f"{warm['first_steps_s']:.2f} -> {opt_warm['first_steps_s']:.2f} s; compiling "
                      f"{cold['first_steps_s'] - warm['first_steps_s']:.1f} -> {compile_opt:.1f} s.")

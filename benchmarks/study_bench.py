@@ -68,6 +68,8 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int) -> dict:
     if done.returncode != 0:  # some runs failed: the row says how many, and their time is not in its sums
         print(f"{checkout}: reproduce exited {done.returncode}:\n{done.stderr[-2000:]}", file=sys.stderr)
     timings = json.loads((out / "timings.json").read_text())
+    if not timings.get("invocations"):  # the call died before it recorded itself
+        raise RuntimeError(f"{checkout}: reproduce ended without its record:\n{done.stderr[-3000:]}")
     runs = timings["runs"]  # the complete runs
     soak = sum(json.loads((out / key / "run.json").read_text()).get("wall_time", 0.0) for key in runs)
     call = timings["invocations"][-1]
@@ -76,7 +78,8 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int) -> dict:
     return {"checkout": checkout.name, "commit": commit, "wall_s": wall, "runs": len(runs),
             "runs_s": sum(r["wall_s"] for r in runs.values()), "soak_s": soak,
             "kernels": len(list(cache.glob("*.tic"))), "load_before": before, "load_after": os.getloadavg()[0],
-            "load_mean": call.get("load_average_mean"), "load_max": call.get("load_average_max")}
+            "load_mean": call.get("load_average_mean"), "load_max": call.get("load_average_max"),
+            "failed": call.get("runs_failed"), "exit": done.returncode}
 
 
 def measure(seeds: int, jobs: int, baselines: list[Path]) -> dict:
@@ -98,12 +101,17 @@ def write_doc(data: dict, path: Path = DOC) -> None:
              "load before / after | load over the runs (mean / max) |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         code = f"{r['checkout']}, {r['commit']}" if r.get("commit") else r["checkout"]
-        table.append(f"| {r['label']} ({code}) | {r['wall_s']:.0f} | {r['runs']} | {r['runs_s']:.0f} | "
+        runs = f"{r['runs']}" + (f" ({r['failed']} failed)" if r.get("failed") else "")
+        table.append(f"| {r['label']} ({code}) | {r['wall_s']:.0f} | {runs} | {r['runs_s']:.0f} | "
                      f"{r['soak_s']:.0f} | {r['kernels']} | {r['load_before']:.2f} / {r['load_after']:.2f} | "
                      f"{r['load_mean']:.2f} / {r['load_max']:.2f} |")
     lines = []
     ours = rows[0]
     for base in rows[1:]:
+        if base["runs"] != ours["runs"]:
+            lines.append(f"- Against {base['checkout']}: not compared, its call completed {base['runs']} runs and "
+                         f"this checkout's {ours['runs']} (exit status {base.get('exit', 0)} / {ours.get('exit', 0)}).")
+            continue
         lines.append(f"- Against {base['checkout']}: the whole call {base['wall_s']:.0f} s -> {ours['wall_s']:.0f} s, "
                      f"{base['wall_s'] / ours['wall_s']:.2f}x faster; the runs' sum {base['runs_s']:.0f} -> "
                      f"{ours['runs_s']:.0f} s ({base['runs_s'] / ours['runs_s']:.2f}x), of which soaking "
@@ -118,9 +126,9 @@ def write_doc(data: dict, path: Path = DOC) -> None:
         + " ".join(__doc__.split("\n\n")[1].split()) + "\n\n" + _unwrapped(__doc__.split("\n\n")[2]) + "\n\n"
         + " ".join(__doc__.split("\n\n")[3].split()) + "\n\n"
         f"Machine: {data['machine']}; {data['seeds']} seed(s) per case, {data['jobs']} runs at a time.\n\n"
-        + "\n".join(table) + "\n\n" + "\n".join(lines) + ("\n\n" if lines else "")
-        + "The kernels are compiled per shape of case, not per case (docs/case-file.md, \"Which entries "
-        "compile kernels\"): the study's 21 cases are one shape.\n")
+        + "\n".join(table) + "\n\n" + "\n".join(lines) + ("\n" if lines else "")
+        + "\nThe kernels are compiled per shape of case, not per case (docs/case-file.md, \"Which entries "
+        "compile kernels\").\n")
     print(f"wrote {path}")
 
 

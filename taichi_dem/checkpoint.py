@@ -13,8 +13,8 @@ A checkpoint (``checkpoint.npz`` in the run folder) holds
   when a bed outgrows its lists) as long as every list fits;
 - the host state as JSON: the soaking clock (time, steps, dt, where inside the current
   output interval), the random generator, the sorting clock, the preparation time, the
-  case, the arch, precision, mode and thread count, and each operation's bookmark (how
-  far each file was written).
+  case, the arch, precision, mode, thread count and grid layout, and each operation's
+  bookmark (how far each file was written).
 It is written to ``checkpoint.npz.tmp``, flushed to disk and renamed over the previous
 one, so a kill at any moment leaves the previous checkpoint or the new one, whole.
 
@@ -23,7 +23,9 @@ the uninterrupted run would have: the steps after the checkpoint are the same la
 from the same state.  A different arch or precision is refused (the fields' types and
 kernels differ); a different mode or thread count is refused too, because the parallel
 pair loop sums forces in a thread-dependent order and the result would drift from the
-uninterrupted run by round-off (test_step_paths.py measures how far).
+uninterrupted run by round-off (test_step_paths.py measures how far), and so is another
+grid layout (the automatic one is the code's choice, which may change between versions;
+a dense grid renumbers the spheres at every build).
 """
 from __future__ import annotations
 

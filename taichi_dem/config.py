@@ -193,7 +193,7 @@ class ContactSettings:
     # Neighbour-list skin as a fraction of the current smallest radius.
     skin_fraction: float = field(default=0.4, metadata={"check": _check(_within(*SKIN_FRACTION_RANGE), "a fraction in [1e-3, 10]")})
     # Cell grid layout: dense over the box, hashed over occupied cells, or auto (dense
-    # when the box's cells fit the 16 per sphere slot a dense grid allocates: sizing.py).
+    # when the box holds at most 16 cells per sphere, or at most 65,536: sizing.py).
     grid: str = field(default="auto", metadata={"choices": ("auto", "dense", "hashed")})
     # Neighbours stored per sphere (half list); 0 = sized from the final size ratio.
     neighbour_capacity: int = field(default=0, metadata={"check": _check(_within(0, INT32_MAX), "a count in [0, 2^31 - 1] (0 = automatic)")})

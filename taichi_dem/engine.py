@@ -5,9 +5,8 @@ The step, in order:
     grow_species -> half_kick -> drift -> grow -> record_skin_use -> check_runaway ->
     reset_loads -> wall_forces -> rebuild_if_due -> pair_forces ->
     collect_partner_loads -> half_kick
-and the loads of a given state (``load_phases``): rebuild -> reset_loads ->
-wall_forces -> pair_forces -> collect_partner_loads, with dt = 0 (springs are not
-advanced).
+and the loads of a given state (``compute_loads``): a build alone, then one such
+step with dt = 0 (nothing moves, springs are not advanced).
 
 ``fused`` runs many steps in one kernel launch, on one thread or on a team of
 workers, one thread each (``execution.workers``; step.py): at a few thousand spheres
@@ -249,8 +248,10 @@ class Engine:
         the pairs', summed in the order a step sums them.  The step count is kept."""
         self.launch(self.builder, 1, 0.0, 0.0, False)
         steps_done = int(self.stepper.steps_done[None])
-        self.launch(self.stepper, 1, 0.0, 0.0, False)
-        self.stepper.count_from(steps_done)
+        try:
+            self.launch(self.stepper, 1, 0.0, 0.0, False)
+        finally:
+            self.stepper.count_from(steps_done)
 
     def advance(self, steps: int, soak_start: float, dt: float, swelling_on: bool,
                 steps_done_before: int = 0) -> None:
@@ -287,7 +288,8 @@ class Engine:
         self.grid.raise_on_overflow()
         if self.runaway.found_any():
             t = soak_start + (int(launcher.steps_done[None]) + 1) * dt
-            when = f"soaking time {t:.6g} s" if swelling_on else "a settling step"
+            when = f"soaking time {t:.6g} s" if swelling_on else "a settling step" if dt > 0 else \
+                "the loads of the bed as placed, before its first step"
             self.runaway.raise_if_found(self.case, when, dt, self.case.rayleigh_time(t if swelling_on else 0.0))
 
     # ------------------------------------------------------------ spatial sorting

@@ -7,8 +7,8 @@ ascending index within a cell.
 Two layouts, chosen at set-up (``contact.grid``):
 - ``dense``: the box divided into cells, indices clamped to the box (a sphere
   outside it counts in the nearest boundary cell, which keeps the search exact).
-  Used when the box's cells at the smallest cell size fit the cells a dense grid
-  allocates for the bed anyway (16 per sphere slot, at least 65,536: sizing.py).
+  Used when the box holds at most 16 cells per sphere at the smallest cell size, or
+  at most the 65,536 a dense grid allocates for up to 4096 spheres anyway (sizing.py).
 - ``hashed``: cells hashed into 2^k >= 2N buckets, so only occupied cells cost
   memory and the domain may be huge or open.  Two cells sharing a bucket only add
   candidates (the distance test rejects them); a bucket already visited for a

@@ -55,6 +55,7 @@ class RunawayCheck:
             what = f"left the box (its centre is at {np.round(x, 6).tolist()} m, beyond a wall)"
         else:
             what = "has a non-finite or runaway position or velocity"
-        advice = StabilityGuard(case, self.state.snapshot()).advice(dt, rayleigh_time)
+        advice = StabilityGuard(case, self.state.snapshot()).advice(dt, rayleigh_time) if dt > 0 else \
+            "it was placed so from outside (a bed loaded, spheres set or added); check those positions and velocities"
         raise StabilityError(f"at {when}: sphere id {ident} {what}, found on the device the step it happened; "
                              f"{advice}")

@@ -312,7 +312,7 @@ class Simulation:
         """What a checkpoint holds besides the device fields (checkpoint.py)."""
         return {"case": self.case.to_dict(), "arch": self.arch, "precision": self.case.execution.precision,
                 "mode": self.engine.mode, "threads": cpu_threads(), "workers": self.engine.workers,
-                "time": self.time, "step_count": self.step_count,
+                "grid_layout": self.engine.grid_layout, "time": self.time, "step_count": self.step_count,
                 "dt": self.dt, "preparation_time": self.preparation_time, "rng": self.rng.bit_generator.state,
                 "steps_since_sort": self.engine.steps_since_sort, "stiffness": self.stiffness, "position": dataclasses.asdict(self.position),
                 "operations": [type(op).__name__ for op in self.operations],
@@ -337,14 +337,17 @@ class Simulation:
             raise UserError(f"the checkpoint in {out} is of another case: {', '.join(differ[:8])} differ; give the "
                             "case the run was started with, or run it again with --overwrite")
         mine = {"arch": self.arch, "precision": self.case.execution.precision, "mode": self.engine.mode,
-                "threads": cpu_threads(), "workers": self.engine.workers}
-        host = {"workers": 1, **host}  # checkpoints from before teams ran one worker
+                "threads": cpu_threads(), "workers": self.engine.workers, "grid_layout": self.engine.grid_layout}
+        # checkpoints from before teams ran one worker; those from before the layout was
+        # written are taken at their word (their case's automatic layout may have changed)
+        host = {"workers": 1, "grid_layout": self.engine.grid_layout, **host}
+        options = {"arch": "--arch", "precision": "execution.precision", "mode": "execution.mode",
+                   "threads": "--threads", "workers": "execution.workers", "grid_layout": "contact.grid"}
         for key, value in mine.items():
             written = host[key]
             if written != value:
                 raise UserError(f"the checkpoint in {out} was written with {key} {written}, this run has {value}: "
-                                f"resume with the same {key} (--arch / --threads / execution.mode / "
-                                "execution.workers) for results equal "
+                                f"resume with the same {key} ({options[key]}) for results equal "
                                 "to an uninterrupted run")
         checkpoint.restore(self.engine, arrays)
         self.time, self.step_count, self.dt = host["time"], host["step_count"], host["dt"]

@@ -3,7 +3,9 @@ and layout and the lists' capacity.  The grid (grid.py) builds with these rules 
 the case file's work estimate (config.estimate_work) counts with them."""
 import math
 
-DENSE_CELLS_PER_SPHERE = 16  # a dense build prefix-sums every cell: this bound keeps that pass small
+# A dense build prefix-sums every cell: this bound (over at least the smallest sphere
+# slots' count) keeps that pass small beside the pass over the spheres.
+DENSE_CELLS_PER_SPHERE = 16
 
 # Fields are allocated in sizes that many cases share, so that cases of one shape (the
 # same species count, grid layout, walls and options, and sizes in the same bracket)
@@ -56,12 +58,14 @@ def dense_cell_limits(lower, upper, smallest_cell: float) -> tuple[int, int, int
 
 
 def choose_layout(requested: str, count: int, lower, upper, smallest_cell: float) -> str:
-    """"dense" where the box's cells fit the cells a dense grid allocates for the bed
-    anyway (cell_slots: 16 per sphere slot), else "hashed"."""
+    """"dense" where the box holds at most 16 cells per sphere, or at most the 65,536
+    cells a dense grid allocates for a bed of up to 4096 spheres anyway (cell_slots),
+    else "hashed"."""
     if requested != "auto":
         return requested
     limits = dense_cell_limits(lower, upper, smallest_cell)
-    return "dense" if math.prod(limits) <= DENSE_CELLS_PER_SPHERE * sphere_slots(count) else "hashed"
+    most = DENSE_CELLS_PER_SPHERE * max(count, SPHERE_SLOTS_AT_LEAST)
+    return "dense" if math.prod(limits) <= most else "hashed"
 
 
 def smallest_cell_size(radii, skin_fraction: float) -> float:

@@ -66,6 +66,8 @@ class ParticleState:
                 self.x[i][d] = x[k, d]
             self.v[i] = ti.Vector([0.0, 0.0, 0.0])
             self.omega[i] = ti.Vector([0.0, 0.0, 0.0])
+            self.force[i] = ti.Vector([0.0, 0.0, 0.0])  # no loads of a slot's former sphere
+            self.torque[i] = ti.Vector([0.0, 0.0, 0.0])
             self.radius[i] = radius[k]
             self.dry_radius[i] = radius[k]
             self.dry_mass[i] = mass[k]

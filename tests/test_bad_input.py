@@ -121,14 +121,16 @@ def test_estimate_states_spheres_steps_outputs_and_memory():
     assert estimate_work(slow).soak_steps > 5e7  # accepted, but the run's cost is in plain sight
 
 
-@pytest.mark.parametrize("data", [generated_case(), generated_case(counts=(3000, 10), box=(0.6, 0.6, 0.5))],
+@pytest.mark.parametrize("data, layout", [(generated_case(), "dense"),
+                                          (generated_case(counts=(3000, 10), box=(0.6, 0.6, 0.5)), "hashed")],
                          ids=["dense", "hashed"])
-def test_memory_estimate_is_the_engines_allocation_within_a_fifth(data):
+def test_memory_estimate_is_the_engines_allocation_within_a_fifth(data, layout):
     """The estimate counts the fields as allocated (sizing.py: sphere slots, list
     entries, cells), not as the case fills them."""
     from taichi_dem.engine import Engine
 
     case = load_case(data)
+    assert estimate_work(case).grid_layout == layout
     engine = Engine(case, case.particle_count())
     allocated = int(engine.fields.builder.root._cell_size_bytes)
     engine.close()

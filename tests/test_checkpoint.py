@@ -266,3 +266,23 @@ def test_a_checkpoint_of_the_older_formats_restores_every_field(tmp_path):
                 got, want = got[listed], want[listed]
             np.testing.assert_array_equal(got, want, err_msg=name)
     sim.close()
+
+
+def test_resume_refuses_a_checkpoint_of_another_grid_layout(tmp_path):
+    """The automatic layout is the code's choice, not the case's: a checkpoint names
+    the layout it was written on, and a run that would resume it on another refuses,
+    naming the option that picks one, rather than going on not bit for bit."""
+    from taichi_dem import checkpoint
+    from taichi_dem.errors import UserError
+
+    case = taichi_dem.load_case(generated_case(counts=(40, 6), soak=0.2, output=0.1,
+                                               execution={"workers": 1}))
+    sim = taichi_dem.Simulation(case)
+    sim.prepare()
+    assert sim.engine.grid_layout == "dense"
+    checkpoint.write(tmp_path, sim.engine, {**sim.checkpoint_host_state(), "grid_layout": "hashed"})
+    with pytest.raises(UserError, match=r"grid_layout hashed, this run has dense.*contact\.grid"):
+        sim._resume_from(tmp_path)
+    checkpoint.write(tmp_path, sim.engine, sim.checkpoint_host_state())
+    sim._resume_from(tmp_path)  # its own layout: resumed
+    sim.close()

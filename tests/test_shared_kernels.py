@@ -83,6 +83,9 @@ def test_the_studys_cases_are_one_shape():
             shapes[spec.name] = (work.grid_layout, sizing.sphere_slots(work.spheres),
                                  sizing.list_slots(work.neighbour_capacity, work.spheres),
                                  sizing.cell_slots(work.grid_layout, work.grid_cells, work.spheres),
-                                 len(case.species), tuple(case.box.walls), case.contact.tangential)
+                                 len(case.species), tuple(case.box.walls), case.contact.tangential,
+                                 case.contact.clip_normal_force, case.contact.skip_far_walls,
+                                 case.execution.precision, case.execution.mode)
     assert len(shapes) == 21
-    assert set(shapes.values()) == {("dense", 4096, 256, 65536, 2, ("x-", "x+", "y-", "y+", "z-", "z+"), "history")}
+    walls = ("x-", "x+", "y-", "y+", "z-", "z+")
+    assert set(shapes.values()) == {("dense", 4096, 256, 65536, 2, walls, "history", False, True, "f64", "auto")}

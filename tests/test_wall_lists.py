@@ -144,3 +144,23 @@ def test_the_loads_before_the_first_step_are_the_resting_contacts_hertz_forces(s
     engine.compute_loads()
     np.testing.assert_allclose(engine.state.force.to_numpy()[slot[2]], [0.0, 0.0, on_floor - weight], rtol=1e-9)
     sim.close()
+
+
+def test_a_sphere_placed_beyond_a_wall_is_named_when_the_loads_are_taken():
+    """compute_loads runs the step's runaway check: a sphere set beyond the floor from
+    outside stops it, with a message about the placement, not about the time step."""
+    from taichi_dem.errors import StabilityError
+
+    parts = [sphere((0.0, 0.0, 0.0)), sphere((0.02, 0.0, 0.0))]
+    sim = taichi_dem.Simulation(taichi_dem.load_case(explicit_case(parts, walls=["z-"])))
+    engine = sim.engine
+    slot = {int(k): s for s, k in enumerate(engine.state.ids())}
+    x = engine.state.x.to_numpy()
+    x[slot[1]] = (0.02, 0.0, -0.2)  # the floor is at z = -0.1
+    engine.state.x.from_numpy(x)
+    with pytest.raises(StabilityError, match="sphere id 2 left the box") as raised:
+        engine.compute_loads()
+    message = str(raised.value)
+    assert "before its first step" in message and "placed so from outside" in message
+    assert "time step" not in message
+    sim.close()
