@@ -75,24 +75,33 @@ print(json.dumps({"compile": compile_mode(), "memos": memos, "front_end_s": fron
 def child(memos: bool, compile_mode: str, cache: Path, steps: int, checkout: Path = ROOT) -> dict:
     """One row's process, on ``checkout``'s code (a baseline needs the child's imports:
     the front-end memos, warm-cache's short settling, ``execution.workers``)."""
-    # Taichi's own variable too, for a checkout that does not name its cache (it would
-    # compile into Taichi's default folder, which earlier calls have warmed)
-    env = {**os.environ, "TAICHI_DEM_CACHE": str(cache), "TI_OFFLINE_CACHE_FILE_PATH": str(cache),
-           "TAICHI_DEM_COMPILE": compile_mode,
-           "PYTHONPATH": os.pathsep.join([str(checkout)] + [p for p in [os.environ.get("PYTHONPATH")] if p])}
-    if "TAICHI_DEM_CACHE" in (checkout / "taichi_dem" / "runtime.py").read_text():
-        del env["TI_OFFLINE_CACHE_FILE_PATH"]  # it passes its cache to ti.init itself
+    env = {**checkout_env(checkout, cache), "TAICHI_DEM_COMPILE": compile_mode}
     done = subprocess.run([sys.executable, "-c", CHILD, "on" if memos else "off", str(steps)], env=env,
                           capture_output=True, text=True, cwd=checkout)
     if done.returncode != 0:
         raise RuntimeError(f"{checkout}: {done.stderr[-3000:]}")
-    return {**json.loads(done.stdout.strip().splitlines()[-1]), "code": _commit(checkout), "ours": checkout == ROOT}
+    return {**json.loads(done.stdout.strip().splitlines()[-1]), "code": commit_of(checkout) or checkout.name,
+            "ours": checkout == ROOT}
 
 
-def _commit(checkout: Path) -> str:
-    named = subprocess.run(["git", "-C", str(checkout), "log", "-1", "--format=%h %cs"], capture_output=True,
-                           text=True).stdout.strip()
-    return named or checkout.name
+def checkout_env(checkout: Path, cache: Path, on_path: bool = True) -> dict:
+    """The environment of a process of ``checkout``'s code on the kernel cache folder
+    ``cache``: TAICHI_DEM_CACHE, and for a checkout older than that variable Taichi's
+    own (its default folder would be warm from earlier calls); with ``on_path``, the
+    checkout first on PYTHONPATH."""
+    env = {**os.environ, "TAICHI_DEM_CACHE": str(cache)}
+    runtime = checkout / "taichi_dem" / "runtime.py"
+    if not (runtime.is_file() and "TAICHI_DEM_CACHE" in runtime.read_text()):
+        env["TI_OFFLINE_CACHE_FILE_PATH"] = str(cache)
+    if on_path:
+        env["PYTHONPATH"] = os.pathsep.join([str(checkout)] + [p for p in [os.environ.get("PYTHONPATH")] if p])
+    return env
+
+
+def commit_of(checkout: Path) -> str:
+    """``checkout``'s commit and its date ("" outside git)."""
+    return subprocess.run(["git", "-C", str(checkout), "log", "-1", "--format=%h %cs"], capture_output=True,
+                          text=True).stdout.strip()
 
 
 def load() -> float:

@@ -30,7 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from startup_bench import _unwrapped  # the docstring's paragraphs as Markdown, as that page writes them
+# the docstring's paragraphs as Markdown, a checkout's environment and commit, as that page takes them
+from startup_bench import _unwrapped, checkout_env, commit_of
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "study-benchmarks.md"
@@ -41,18 +42,12 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int) -> dict:
     """One call of the study in ``checkout`` (its .venv's Python where it has one, else
     this interpreter with the checkout first on the path), cold kernel cache."""
     cache, out = work / "cache", work / "study"
-    # TAICHI_DEM_CACHE for a checkout that names its cache; Taichi's own variable for an
-    # older one, which leaves the folder to Taichi's default (a kernel cache shared by
-    # every earlier call would not be cold).
-    env = {**os.environ, "TAICHI_DEM_CACHE": str(cache), "TI_OFFLINE_CACHE_FILE_PATH": str(cache)}
-    env.pop("TAICHI_DEM_COMPILE", None)  # the kernels a user compiles
     python = checkout / ".venv" / "bin" / "python"
-    if not python.is_file() or checkout == ROOT:
+    own_python = python.is_file() and checkout != ROOT
+    if not own_python:
         python = Path(sys.executable)
-        env["PYTHONPATH"] = str(checkout)
-    runtime = checkout / "taichi_dem" / "runtime.py"
-    if runtime.is_file() and "TAICHI_DEM_CACHE" in runtime.read_text():
-        del env["TI_OFFLINE_CACHE_FILE_PATH"]  # the checkout passes its cache to ti.init itself
+    env = checkout_env(checkout, cache, on_path=not own_python)
+    env.pop("TAICHI_DEM_COMPILE", None)  # the kernels a user compiles
     command = [str(python), "-m", "taichi_dem", "reproduce", "--seeds", str(seeds), "--jobs", str(jobs),
                "--out", str(out)]
     helped = subprocess.run([str(python), "-m", "taichi_dem", "reproduce", "--help"], cwd=checkout, env=env,
@@ -73,9 +68,7 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int) -> dict:
     runs = timings["runs"]  # the complete runs
     soak = sum(json.loads((out / key / "run.json").read_text()).get("wall_time", 0.0) for key in runs)
     call = timings["invocations"][-1]
-    commit = subprocess.run(["git", "-C", str(checkout), "log", "-1", "--format=%h %cs"], capture_output=True,
-                            text=True).stdout.strip()
-    return {"checkout": checkout.name, "commit": commit, "wall_s": wall, "runs": len(runs),
+    return {"checkout": checkout.name, "commit": commit_of(checkout), "wall_s": wall, "runs": len(runs),
             "runs_s": sum(r["wall_s"] for r in runs.values()), "soak_s": soak,
             "kernels": len(list(cache.glob("*.tic"))), "load_before": before, "load_after": os.getloadavg()[0],
             "load_mean": call.get("load_average_mean"), "load_max": call.get("load_average_max"),

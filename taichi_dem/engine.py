@@ -288,8 +288,10 @@ class Engine:
         self.grid.raise_on_overflow()
         if self.runaway.found_any():
             t = soak_start + (int(launcher.steps_done[None]) + 1) * dt
-            when = f"soaking time {t:.6g} s" if swelling_on else "a settling step" if dt > 0 else \
-                "the loads of the bed as placed, before its first step"
+            if dt == 0:  # compute_loads
+                when = "the loads of the bed as placed, before its first step"
+            else:
+                when = f"soaking time {t:.6g} s" if swelling_on else "a settling step"
             self.runaway.raise_if_found(self.case, when, dt, self.case.rayleigh_time(t if swelling_on else 0.0))
 
     # ------------------------------------------------------------ spatial sorting

@@ -101,7 +101,7 @@ class NeighbourGrid:
             extent = [1.0, 1.0, 1.0]
         # The case's numbers, which initialise writes into the fields below.
         self._numbers = {"origin": list(lower), "extent": extent, "limits": list(cell_limits),
-                     "skin_fraction": skin_fraction, "bucket_count": buckets, "list_capacity": self.capacity}
+                         "skin_fraction": skin_fraction, "bucket_count": buckets, "list_capacity": self.capacity}
         self.list_capacity = alloc.field(ti.i32, ())
         self.origin = alloc.vector(3, float, ())
         self.extent = alloc.vector(3, float, ())

@@ -336,18 +336,19 @@ class Simulation:
         if differ:
             raise UserError(f"the checkpoint in {out} is of another case: {', '.join(differ[:8])} differ; give the "
                             "case the run was started with, or run it again with --overwrite")
-        mine = {"arch": self.arch, "precision": self.case.execution.precision, "mode": self.engine.mode,
-                "threads": cpu_threads(), "workers": self.engine.workers, "grid_layout": self.engine.grid_layout}
+        # what must match, and the option that sets it
+        mine = {"arch": (self.arch, "--arch"), "precision": (self.case.execution.precision, "execution.precision"),
+                "mode": (self.engine.mode, "execution.mode"), "threads": (cpu_threads(), "--threads"),
+                "workers": (self.engine.workers, "execution.workers"),
+                "grid_layout": (self.engine.grid_layout, "contact.grid")}
         # checkpoints from before teams ran one worker; those from before the layout was
         # written are taken at their word (their case's automatic layout may have changed)
         host = {"workers": 1, "grid_layout": self.engine.grid_layout, **host}
-        options = {"arch": "--arch", "precision": "execution.precision", "mode": "execution.mode",
-                   "threads": "--threads", "workers": "execution.workers", "grid_layout": "contact.grid"}
-        for key, value in mine.items():
+        for key, (value, option) in mine.items():
             written = host[key]
             if written != value:
                 raise UserError(f"the checkpoint in {out} was written with {key} {written}, this run has {value}: "
-                                f"resume with the same {key} ({options[key]}) for results equal "
+                                f"resume with the same {key} ({option}) for results equal "
                                 "to an uninterrupted run")
         checkpoint.restore(self.engine, arrays)
         self.time, self.step_count, self.dt = host["time"], host["step_count"], host["dt"]

@@ -3,8 +3,8 @@ and layout and the lists' capacity.  The grid (grid.py) builds with these rules 
 the case file's work estimate (config.estimate_work) counts with them."""
 import math
 
-# A dense build prefix-sums every cell: this bound (over at least the smallest sphere
-# slots' count) keeps that pass small beside the pass over the spheres.
+# A dense build prefix-sums every cell: at most this many per sphere (counted as at least
+# SPHERE_SLOTS_AT_LEAST spheres) keeps that pass small beside the pass over the spheres.
 DENSE_CELLS_PER_SPHERE = 16
 
 # Fields are allocated in sizes that many cases share, so that cases of one shape (the

@@ -78,3 +78,8 @@ def brute_force_pairs(x, r, skin):
     reach = r[:, None] + r[None, :] + skin
     i, j = np.nonzero(np.triu(d < reach, k=1))
     return set(zip(i.tolist(), j.tolist()))
+
+
+def slots_by_id(engine) -> dict:
+    """The slot of each sphere id (0-based): a dense grid renumbers the slots at every build."""
+    return {int(k): s for s, k in enumerate(engine.state.ids())}

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import taichi_dem
-from builders import STIFF, SAP, brute_force_pairs, explicit_case, sphere
+from builders import STIFF, SAP, brute_force_pairs, explicit_case, slots_by_id, sphere
 from taichi_dem.errors import CapacityError
 
 
@@ -73,7 +73,7 @@ def test_spheres_outside_a_dense_grid_still_find_each_other():
     sim = taichi_dem.Simulation(taichi_dem.load_case(case))
     assert (0, 1) not in listed_pairs(sim)
     x = sim.engine.state.x.to_numpy()
-    slot = {int(k): s for s, k in enumerate(sim.engine.state.ids())}  # slots may be renumbered
+    slot = slots_by_id(sim.engine)
     x[slot[0]] = (0.0, 0.0, 0.5)
     x[slot[1]] = (0.0, 0.0, 0.5 + 3.9e-3)
     sim.engine.state.x.from_numpy(x)

@@ -3,11 +3,13 @@ checks only those.  Exact up to round-off: the two paths compile to different co
 (Taichi's fast math lets LLVM contract and reorder differently), so they part by a few
 ulps per step, where one missed wall contact would change a velocity by about g dt
 (4e-3 m/s) at once."""
+import math
+
 import numpy as np
 import pytest
 
 import taichi_dem
-from builders import SAP, WALL, explicit_case, generated_case, sphere
+from builders import SAP, STIFF, WALL, explicit_case, generated_case, mass_of, slots_by_id, sphere
 
 
 @pytest.fixture(scope="module")
@@ -104,10 +106,6 @@ def test_the_loads_before_the_first_step_are_the_resting_contacts_hertz_forces(s
     before the first step: a sphere resting on the floor and a second one resting on
     it get their weights plus the Hertz forces of both overlaps, worked by hand, and
     nothing moves: not a position, not a velocity, not the step count."""
-    import math
-
-    from builders import STIFF, mass_of
-
     r, floor, wall_overlap, pair_overlap, g = 2e-3, -0.1, 2e-5, 3e-5, 9.81
     low = floor + r - wall_overlap
     parts = [sphere((0.0, 0.0, low)), sphere((0.0, 0.0, low + 2 * r - pair_overlap)), sphere((0.05, 0.05, 0.0))]
@@ -115,7 +113,7 @@ def test_the_loads_before_the_first_step_are_the_resting_contacts_hertz_forces(s
                          contact={"skip_far_walls": skip}, execution={"mode": mode})
     sim = taichi_dem.Simulation(taichi_dem.load_case(case))
     engine = sim.engine
-    slot = {int(k): s for s, k in enumerate(engine.state.ids())}
+    slot = slots_by_id(engine)
     loaded = engine.state.force.to_numpy()  # the loads the bed's loading took
     before = {name: getattr(engine.state, name).to_numpy() for name in ("x", "v", "omega")}
     steps = int(engine.stepper.steps_done[None])
@@ -154,7 +152,7 @@ def test_a_sphere_placed_beyond_a_wall_is_named_when_the_loads_are_taken():
     parts = [sphere((0.0, 0.0, 0.0)), sphere((0.02, 0.0, 0.0))]
     sim = taichi_dem.Simulation(taichi_dem.load_case(explicit_case(parts, walls=["z-"])))
     engine = sim.engine
-    slot = {int(k): s for s, k in enumerate(engine.state.ids())}
+    slot = slots_by_id(engine)
     x = engine.state.x.to_numpy()
     x[slot[1]] = (0.02, 0.0, -0.2)  # the floor is at z = -0.1
     engine.state.x.from_numpy(x)
