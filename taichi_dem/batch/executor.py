@@ -68,6 +68,15 @@ class ClusterOptions:
     dashboard: str | None = DEFAULT_DASHBOARD
     threads: int = 1
 
+    def leaves_cores_idle(self) -> bool:
+        """Whether the runs leave a core of their host idle, which a run's second
+        drawing process (render/drawing.py) could use: a LocalCluster's workers times
+        their threads below the cores; never on a running scheduler, whose workers are
+        taken to fill their hosts."""
+        if self.scheduler:
+            return False
+        return (self.jobs or machine_cores()) * self.threads < machine_cores()
+
 
 @dataclass
 class Outcome:
@@ -211,7 +220,8 @@ def clear_staging(out: Path) -> None:
 def _request(run: BatchRun, out: Path, options: ClusterOptions) -> dict:
     return {"key": run.key, "case_path": str(Path(run.case_path).resolve()), "overrides": list(run.overrides),
             "folder": str(run.folder.resolve()), "staging": str((out / STAGING_NAME).resolve()),
-            "log": str((out / "logs" / run.log_name).resolve()), "threads": options.threads, "arch": "cpu"}
+            "log": str((out / "logs" / run.log_name).resolve()), "threads": options.threads, "arch": "cpu",
+            "second_drawing_process": options.leaves_cores_idle()}
 
 
 class _Followed:

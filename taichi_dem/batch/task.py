@@ -87,6 +87,8 @@ def child_command(request: dict, staged: Path, resume: bool = False) -> list[str
         cmd.append("--resume")
     if request.get("threads"):
         cmd += ["--threads", str(request["threads"])]
+    if not request.get("second_drawing_process", True):
+        cmd.append("--draw-in-one-process")
     for o in request["overrides"]:
         cmd += ["--set", o]
     return cmd
@@ -316,6 +318,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--arch", default="cpu")
     p.add_argument("--threads", type=int)
     p.add_argument("--resume", action="store_true", help="continue the soak from the folder's checkpoint")
+    p.add_argument("--draw-in-one-process", action="store_true",
+                   help="draw the renders and plots in this process: the host's other cores are busy with other runs")
     p.add_argument("--parent-pid", type=int, required=True)
     args = p.parse_args(argv)
     _die_with_parent(args.parent_pid)
@@ -326,7 +330,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         case = load_case(args.case, overrides=args.overrides)
         out = run_case(case, Path(args.out), arch=args.arch, threads=args.threads, progress=False,
-                       resume=args.resume)
+                       resume=args.resume, second_drawing_process=not args.draw_in_one_process)
     except UserError as exc:
         print(f"taichi-dem: error: {exc}", file=sys.stderr)
         return 2

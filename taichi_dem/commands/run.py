@@ -102,11 +102,12 @@ def describe_work(case) -> str:
 
 
 def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress: bool | None = None,
-             resume: bool = False) -> Path:
+             resume: bool = False, second_drawing_process: bool = True) -> Path:
     """Prepare and soak a case into the run folder ``out`` (``resume``: continue its
     soak from the folder's checkpoint), then draw its default renders and plots (what
-    ``taichi-dem run`` does after checking its arguments).  The drawing process starts
-    with the run, so that its imports overlap the soak (render/drawing.py)."""
+    ``taichi-dem run`` does after checking its arguments).  The second drawing process
+    (unless ``second_drawing_process`` is false: a batch whose runs fill the cores)
+    starts with the run, so that its imports overlap the soak (render/drawing.py)."""
     from ..checkpoint import written_workers
     from ..simulation import Simulation
 
@@ -114,7 +115,7 @@ def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress:
     # team to the idle cores, whose count may have changed since (a team of another
     # size sums the pair loads in another order: not bit for bit the same)
     workers = written_workers(out) if resume and not case.execution.workers else 0
-    with drawer_for(case) as drawer:
+    with drawer_for(case, second_drawing_process) as drawer:
         out = Simulation(case, arch=arch, threads=threads, workers=workers).run(out, progress=progress,
                                                                                resume=resume)
         drawer.draw(out)

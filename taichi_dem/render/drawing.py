@@ -8,6 +8,11 @@ preempted), and at the end it draws its share (the renders and one chart) while 
 process draws the other charts.  A failure in either is a warning, never fatal: the
 run is complete by then.  Where the second process cannot start or dies, this process
 draws everything itself.
+
+The second process draws only once it has its imports, and it gets them only from
+idle cores.  Where it still has not when this process has drawn its own share (every
+core was busy: other runs of a batch on the same host), it would only take a core
+from them, so this process draws that share too and stops it.
 """
 from __future__ import annotations
 
@@ -68,27 +73,30 @@ class Drawer:
         here = [(_plot_run, (("indices", "bed"),))] if plots else []
         self.shares = [tuple(there), tuple(here)]
         self.pool = None
+        self.imported = None  # the second process's imports (a future)
         if second_process and there and here:
             try:
                 self.pool = concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
-                self.pool.submit(_import_drawing)
+                self.imported = self.pool.submit(_import_drawing)
             except (OSError, RuntimeError) as exc:
                 _warn("starting the drawing process", exc)
                 self.pool = None
+        self.drew_on = None  # after draw: how many processes drew (1 or 2)
 
     def draw(self, out: Path) -> None:
-        """Draw both shares into ``out``: the first in the second process, the other
-        here; without a second process (or when it dies), both here."""
+        """Draw both shares into ``out``: the first in the second process once it has
+        its imports (now, or after this process has drawn the other share), the other
+        here; without a second process, when it never got its imports, or when it
+        dies, both here."""
         there, here = self.shares
-        remote = None
-        if self.pool is not None:  # started only when both shares have work
-            try:
-                remote = self.pool.submit(_draw_share, there, str(out))
-            except RuntimeError:  # the pool broke (its process died): draw here instead
-                remote = None
-        if remote is None:
-            _draw_share(there, str(out))
+        remote = self._hand_over(there, out)
         _draw_share(here, str(out))
+        if remote is None:
+            remote = self._hand_over(there, out)
+        if remote is None:
+            self._stop()  # no core was idle for it: now it would only take one from others
+            _draw_share(there, str(out))
+        self.drew_on = 1 if remote is None else 2
         if remote is not None:
             try:
                 remote.result()
@@ -96,6 +104,27 @@ class Drawer:
                 _draw_share(there, str(out))
             except Exception as exc:
                 _warn("drawing", exc)
+
+    def _hand_over(self, share: tuple, out: Path):
+        """The future of ``share`` drawn by the second process, or None where it has
+        not finished its imports (or has died)."""
+        if self.pool is None or not self.imported.done():
+            return None
+        try:
+            return self.pool.submit(_draw_share, share, str(out))
+        except RuntimeError:  # the pool broke (its process died): draw here instead
+            return None
+
+    def _stop(self) -> None:
+        """End the second process now, even mid-import."""
+        if self.pool is None:
+            return
+        if hasattr(self.pool, "terminate_workers"):  # Python 3.14
+            self.pool.terminate_workers()
+        else:
+            for process in list((getattr(self.pool, "_processes", None) or {}).values()):
+                process.terminate()
+        self.close()
 
     def close(self) -> None:
         if self.pool is not None:

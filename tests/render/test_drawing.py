@@ -1,10 +1,11 @@
 """The run's renders and plots drawn on two processes (render/drawing.py): the same
-files as drawn in one, a dead second process falls back to this one, a failure is a
-warning."""
+files as drawn in one, a dead second process or one that never got its imports falls
+back to this one, a failure is a warning."""
 from __future__ import annotations
 
 import os
 import signal
+import time
 
 from taichi_dem.render import drawing
 
@@ -19,7 +20,9 @@ def written(run) -> set[str]:
 def test_two_processes_draw_what_one_draws(bed_run, tmp_path):
     with drawing.Drawer(renders=True, plots=True) as drawer:
         assert drawer.pool is not None
+        drawer.imported.result()  # an idle core gave it its imports
         drawer.draw(bed_run)
+        assert drawer.drew_on == 2
     two = written(bed_run)
     assert EXPECTED <= two
     for p in bed_run.rglob("*.png"):
@@ -38,6 +41,19 @@ def test_a_killed_drawing_process_leaves_the_drawing_to_this_one(bed_run):
         for pid in list(drawer.pool._processes):
             os.kill(pid, signal.SIGKILL)
         drawer.draw(bed_run)
+    assert EXPECTED <= written(bed_run)
+
+
+def test_a_second_process_still_importing_at_the_end_is_stopped_and_its_share_drawn_here(bed_run):
+    """Every core busy (a batch's other runs): the second process never got its
+    imports.  It stands for that here by working through a long task first."""
+    with drawing.Drawer(renders=True, plots=True) as drawer:
+        drawer.imported = drawer.pool.submit(time.sleep, 600)
+        processes = list(drawer.pool._processes.values())
+        drawer.draw(bed_run)
+        assert drawer.drew_on == 1
+        assert drawer.pool is None
+    assert processes and not any(p.is_alive() for p in processes)
     assert EXPECTED <= written(bed_run)
 
 

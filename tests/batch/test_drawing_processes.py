@@ -1,0 +1,44 @@
+"""Whether a batch's runs draw on a second process (render/drawing.py): only where the
+workers leave a core of their host idle, and the choice reaches each run's process."""
+import os
+from pathlib import Path
+
+import pytest
+
+from taichi_dem.batch import executor, task
+from taichi_dem.batch.executor import ClusterOptions
+from taichi_dem.batch.runs import BatchRun
+
+CASE = Path(__file__).resolve().parents[2] / "cases" / "demo.toml"
+
+
+@pytest.mark.parametrize("options, idle", [
+    (ClusterOptions(), False),                      # one single-threaded worker per core
+    (ClusterOptions(jobs=2), False),
+    (ClusterOptions(jobs=1), True),                 # a core left to the drawing
+    (ClusterOptions(jobs=1, threads=2), False),     # a run's threads take it
+    (ClusterOptions(jobs=1, scheduler="tcp://head:8786"), False),  # a cluster's workers fill their hosts
+])
+def test_a_second_drawing_process_only_where_the_workers_leave_a_core_idle(monkeypatch, tmp_path, options, idle):
+    monkeypatch.setattr(executor, "machine_cores", lambda: 2)
+    assert options.leaves_cores_idle() is idle
+    request = executor._request(BatchRun("a/seed1", CASE, (), tmp_path / "a"), tmp_path, options)
+    assert request["second_drawing_process"] is idle
+    assert ("--draw-in-one-process" in task.child_command(request, tmp_path / "staged")) is not idle
+
+
+@pytest.mark.parametrize("flag, second", [([], True), (["--draw-in-one-process"], False)])
+def test_the_run_process_passes_the_choice_to_its_drawer(monkeypatch, tmp_path, flag, second):
+    import taichi_dem.commands.run as run_command
+
+    seen = {}
+
+    def run_case(case, out, **options):
+        seen.update(options)
+        return out
+
+    monkeypatch.setattr(run_command, "run_case", run_case)
+    monkeypatch.setattr(task, "_die_with_parent", lambda pid: None)
+    argv = ["--case", str(CASE), "--out", str(tmp_path / "run"), "--parent-pid", str(os.getppid())] + flag
+    assert task.main(argv) == 0
+    assert seen["second_drawing_process"] is second
