@@ -47,6 +47,13 @@ from .timings import read_timings, write_timings
 RETRIES = 2
 LOCK_NAME = ".batch.lock"
 DEFAULT_DASHBOARD = ":8787"
+# Dask settings of the LocalCluster: its periodic work takes from the runs beside it,
+# and a task here only waits on its run's process.  Each worker's statistical profiler
+# (every 10 ms) and memory monitor (0.1 s), and each process's event-loop tick (20 ms)
+# and system monitor (0.5 s), took about 22 % of a core in all with two workers; about
+# 2.5 % with these (docs/cluster.md).
+QUIET_CLUSTER = {"distributed.worker.profile.enabled": False, "distributed.worker.memory.monitor-interval": "1s",
+                 "distributed.admin.tick.interval": "1s", "distributed.admin.system-monitor.interval": "5s"}
 
 
 def machine_cores() -> int:
@@ -112,9 +119,12 @@ def dask_client(options: ClusterOptions, echo=print):
         if not workers:
             echo("Dask: no worker yet; the runs wait until one connects")
     else:
+        import dask
+
         jobs = options.jobs or machine_cores()
-        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                               dashboard_address=options.dashboard, silence_logs=logging.ERROR)
+        with dask.config.set(QUIET_CLUSTER):  # read as the scheduler and workers start
+            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                                   dashboard_address=options.dashboard, silence_logs=logging.ERROR)
         client = Client(cluster)
         echo(f"Dask: LocalCluster of {jobs} single-threaded worker processes at {cluster.scheduler_address}")
     try:

@@ -1,5 +1,6 @@
-"""Whether a batch's runs draw on a second process (render/drawing.py): only where the
-workers leave a core of their host idle, and the choice reaches each run's process."""
+"""How a batch shares its host's cores with its runs: a run draws on a second process
+(render/drawing.py) only where the workers leave a core idle, the choice reaches each
+run's process, and the LocalCluster's own periodic work is kept small."""
 import os
 from pathlib import Path
 
@@ -42,3 +43,16 @@ def test_the_run_process_passes_the_choice_to_its_drawer(monkeypatch, tmp_path, 
     argv = ["--case", str(CASE), "--out", str(tmp_path / "run"), "--parent-pid", str(os.getppid())] + flag
     assert task.main(argv) == 0
     assert seen["second_drawing_process"] is second
+
+
+def test_the_local_cluster_runs_without_the_periodic_work_a_batch_does_not_need():
+    """QUIET_CLUSTER reaches the scheduler and the workers of the LocalCluster: no
+    statistical profiler, and the ticks and monitors at their slower intervals (ms)."""
+    with executor.dask_client(ClusterOptions(jobs=1, dashboard=None), echo=lambda *_: None) as client:
+        workers = client.run(lambda dask_worker: {k: c.callback_time for k, c in dask_worker.periodic_callbacks.items()})
+        scheduler = client.run_on_scheduler(
+            lambda dask_scheduler: {k: c.callback_time for k, c in dask_scheduler.periodic_callbacks.items()})
+    (worker,) = workers.values()
+    assert not [k for k in worker if "profile" in k]
+    assert (worker["memory_monitor"], worker["tick"], worker["monitor"]) == (1000, 1000, 5000)
+    assert (scheduler["tick"], scheduler["monitor"]) == (1000, 5000)
