@@ -15,8 +15,14 @@ ratio is the baseline's wall time over this checkout's.
 
 Two runs share the machine at a time, and which two differs from call to call: one call
 per code does not resolve a tenth of the soaking loops' sum (docs/notes/2026-12-21-shared-kernels.md).
+`--repeats N` makes N calls per code, alternating the codes (this checkout first in odd
+repeats, last in even ones), and gives each repeat's ratio and their median;
+`--group` and `--soak` time a part of the study (each checkout's own case files, with
+`time.soak` set), short enough to repeat; such a call prints its comparison and saves
+it in benchmarks/results/study_part.json, leaving this page to the whole study.
 
     python benchmarks/study_bench.py [--seeds 1] [--jobs 2] [--baseline CHECKOUT ...]
+                                    [--repeats N] [--group NAME ...] [--soak SECONDS]
                                     # writes docs/study-benchmarks.md
 """
 from __future__ import annotations
@@ -24,6 +30,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -36,11 +44,24 @@ from startup_bench import _unwrapped, checkout_env, commit_of
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "study-benchmarks.md"
 RESULTS = ROOT / "benchmarks" / "results" / "study.json"
+PART_RESULTS = RESULTS.with_name("study_part.json")  # a call with --group or --soak
 
 
-def reproduce(checkout: Path, work: Path, seeds: int, jobs: int) -> dict:
-    """One call of the study in ``checkout`` (its .venv's Python where it has one, else
-    this interpreter with the checkout first on the path), cold kernel cache."""
+def shortened_cases(checkout: Path, folder: Path, soak: float) -> Path:
+    """``checkout``'s case files copied into ``folder`` with ``time.soak = soak``."""
+    folder.mkdir(parents=True)
+    for case in sorted((checkout / "cases").glob("*.toml")):
+        text, count = re.subn(r"(?m)^soak\s*=.*$", f"soak = {soak!r}", case.read_text())
+        if count != 1:
+            raise RuntimeError(f"{case}: expected one 'soak =' line, found {count}")
+        (folder / case.name).write_text(text)
+    return folder
+
+
+def reproduce(checkout: Path, work: Path, seeds: int, jobs: int, groups=(), soak: float | None = None) -> dict:
+    """One call of the study (or of its ``groups``, soaking ``soak`` s where given) in
+    ``checkout`` (its .venv's Python where it has one, else this interpreter with the
+    checkout first on the path), cold kernel cache."""
     cache, out = work / "cache", work / "study"
     python = checkout / ".venv" / "bin" / "python"
     own_python = python.is_file() and checkout != ROOT
@@ -54,6 +75,10 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int) -> dict:
                             capture_output=True, text=True).stdout
     if "--dashboard" in helped:  # a checkout that runs the study on Dask
         command += ["--dashboard", "none"]
+    for group in groups:
+        command += ["--group", group]
+    if soak is not None:
+        command += ["--cases", str(shortened_cases(checkout, work / "cases", soak))]
     before = os.getloadavg()[0]
     started = time.perf_counter()
     done = subprocess.run(command, cwd=checkout, env=env, capture_output=True, text=True)
@@ -66,63 +91,105 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int) -> dict:
     if not timings.get("invocations"):  # the call died before it recorded itself
         raise RuntimeError(f"{checkout}: reproduce ended without its record:\n{done.stderr[-3000:]}")
     runs = timings["runs"]  # the complete runs
-    soak = sum(json.loads((out / key / "run.json").read_text()).get("wall_time", 0.0) for key in runs)
+    soak_s = sum(json.loads((out / key / "run.json").read_text()).get("wall_time", 0.0) for key in runs)
     call = timings["invocations"][-1]
     return {"checkout": checkout.name, "commit": commit_of(checkout), "wall_s": wall, "runs": len(runs),
-            "runs_s": sum(r["wall_s"] for r in runs.values()), "soak_s": soak,
+            "runs_s": sum(r["wall_s"] for r in runs.values()), "soak_s": soak_s,
             "kernels": len(list(cache.glob("*.tic"))), "load_before": before, "load_after": os.getloadavg()[0],
             "load_mean": call.get("load_average_mean"), "load_max": call.get("load_average_max"),
             "failed": call.get("runs_failed"), "exit": done.returncode}
 
 
-def measure(seeds: int, jobs: int, baselines: list[Path]) -> dict:
+def measure(seeds: int, jobs: int, baselines: list[Path], repeats: int = 1, groups=(),
+            soak: float | None = None) -> dict:
     rows = []
+    codes = list(enumerate([("this checkout", ROOT)] + [("baseline", b) for b in baselines]))
     with tempfile.TemporaryDirectory() as tmp:
-        for n, (label, checkout) in enumerate([("this checkout", ROOT)] + [("baseline", b) for b in baselines]):
-            work = Path(tmp) / f"{n}"
-            work.mkdir()
-            rows.append({"label": label, **reproduce(checkout, work, seeds, jobs)})
-            print(rows[-1], flush=True)
+        for repeat in range(1, repeats + 1):
+            for code, (label, checkout) in (codes if repeat % 2 else codes[::-1]):
+                work = Path(tmp) / f"{repeat}-{code}"
+                work.mkdir()
+                rows.append({"label": label, "code": code, "repeat": repeat,
+                             **reproduce(checkout, work, seeds, jobs, groups, soak)})
+                print(rows[-1], flush=True)
     from taichi_dem.commands.bench import machine  # one description of the machine
 
-    return {"machine": machine(), "seeds": seeds, "jobs": jobs, "rows": rows}
+    return {"machine": machine(), "seeds": seeds, "jobs": jobs, "repeats": repeats, "groups": list(groups),
+            "soak": soak, "rows": rows}
+
+
+def _compared(base: dict, ours: dict) -> bool:
+    return base["runs"] == ours["runs"] and ours["runs"] > 0
+
+
+def _comparison(base: dict, ours: dict) -> str:
+    """One repeat's comparison of a baseline's call with this checkout's."""
+    if not _compared(base, ours):
+        return (f"not compared, its call completed {base['runs']} runs and this checkout's {ours['runs']} "
+                f"(exit status {base.get('exit', 0)} / {ours.get('exit', 0)})")
+    return (f"the whole call {base['wall_s']:.0f} s -> {ours['wall_s']:.0f} s, "
+            f"{base['wall_s'] / ours['wall_s']:.2f}x faster; the runs' sum {base['runs_s']:.0f} -> "
+            f"{ours['runs_s']:.0f} s ({base['runs_s'] / ours['runs_s']:.2f}x), of which soaking "
+            f"{base['soak_s']:.0f} -> {ours['soak_s']:.0f} s ({base['soak_s'] / ours['soak_s']:.2f}x) and the rest "
+            f"(start-up, compilation, preparation, outputs, renders, plots) {base['runs_s'] - base['soak_s']:.0f} -> "
+            f"{ours['runs_s'] - ours['soak_s']:.0f} s; kernels compiled {base['kernels']} -> {ours['kernels']}")
+
+
+def comparisons(rows: list[dict]) -> list[str]:
+    """The lines comparing each baseline with this checkout: per repeat, and their
+    median where several repeats compare."""
+    def code(r):  # rows saved before repeats: this checkout first, then the baselines in order
+        return r.get("code", rows.index(r))
+
+    lines = []
+    ours = {r.get("repeat", 1): r for r in rows if code(r) == 0}
+    for index in sorted({code(r) for r in rows} - {0}):
+        pairs = [(b, ours[b.get("repeat", 1)]) for b in rows if code(b) == index]
+        name = pairs[0][0]["checkout"]
+        for base, mine in pairs:
+            where = f" (repeat {base.get('repeat', 1)})" if len(pairs) > 1 else ""
+            lines.append(f"- Against {name}{where}: {_comparison(base, mine)}.")
+        compared = [(b, m) for b, m in pairs if _compared(b, m)]
+        if len(compared) > 1:
+            walls = [b["wall_s"] / m["wall_s"] for b, m in compared]
+            soaks = [b["soak_s"] / m["soak_s"] for b, m in compared]
+            lines.append(f"- Against {name}, median of {len(compared)} repeats: the whole call "
+                         f"{statistics.median(walls):.2f}x faster ({', '.join(f'{w:.2f}' for w in walls)}), "
+                         f"the soaking loops' sum {statistics.median(soaks):.2f}x "
+                         f"({', '.join(f'{w:.2f}' for w in soaks)}).")
+    return lines
 
 
 def write_doc(data: dict, path: Path = DOC) -> None:
     rows = data["rows"]
-    table = ["| code | wall (s) | runs | sum of runs (s) | of it soaking (s) | kernels compiled | "
-             "load before / after | load over the runs (mean / max) |", "|---|---|---|---|---|---|---|---|"]
+    table = ["| repeat | code | wall (s) | runs | sum of runs (s) | of it soaking (s) | kernels compiled | "
+             "load before / after | load over the runs (mean / max) |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         code = f"{r['checkout']}, {r['commit']}" if r.get("commit") else r["checkout"]
         runs = f"{r['runs']}" + (f" ({r['failed']} failed)" if r.get("failed") else "")
-        table.append(f"| {r['label']} ({code}) | {r['wall_s']:.0f} | {runs} | {r['runs_s']:.0f} | "
-                     f"{r['soak_s']:.0f} | {r['kernels']} | {r['load_before']:.2f} / {r['load_after']:.2f} | "
-                     f"{r['load_mean']:.2f} / {r['load_max']:.2f} |")
-    lines = []
-    ours = rows[0]
-    for base in rows[1:]:
-        if base["runs"] != ours["runs"]:
-            lines.append(f"- Against {base['checkout']}: not compared, its call completed {base['runs']} runs and "
-                         f"this checkout's {ours['runs']} (exit status {base.get('exit', 0)} / {ours.get('exit', 0)}).")
-            continue
-        lines.append(f"- Against {base['checkout']}: the whole call {base['wall_s']:.0f} s -> {ours['wall_s']:.0f} s, "
-                     f"{base['wall_s'] / ours['wall_s']:.2f}x faster; the runs' sum {base['runs_s']:.0f} -> "
-                     f"{ours['runs_s']:.0f} s ({base['runs_s'] / ours['runs_s']:.2f}x), of which soaking "
-                     f"{base['soak_s']:.0f} -> {ours['soak_s']:.0f} s and the rest (start-up, compilation, "
-                     f"preparation, outputs, renders, plots) {base['runs_s'] - base['soak_s']:.0f} -> "
-                     f"{ours['runs_s'] - ours['soak_s']:.0f} s; kernels compiled {base['kernels']} -> "
-                     f"{ours['kernels']}.")
+        table.append(f"| {r.get('repeat', 1)} | {r['label']} ({code}) | {r['wall_s']:.0f} | {runs} | "
+                     f"{r['runs_s']:.0f} | {r['soak_s']:.0f} | {r['kernels']} | "
+                     f"{r['load_before']:.2f} / {r['load_after']:.2f} | {r['load_mean']:.2f} / {r['load_max']:.2f} |")
+    lines = comparisons(rows)
     path.write_text(
         "## The study, whole\n\n"
         "Regenerate with `python benchmarks/study_bench.py [--seeds 1] [--jobs 2] [--baseline CHECKOUT ...]` "
         "(benchmarks/results/study.json; `--from-json` rewrites this page from it). "
         + " ".join(__doc__.split("\n\n")[1].split()) + "\n\n" + _unwrapped(__doc__.split("\n\n")[2]) + "\n\n"
         + " ".join(__doc__.split("\n\n")[3].split()) + "\n\n"
-        f"Machine: {data['machine']}; {data['seeds']} seed(s) per case, {data['jobs']} runs at a time.\n\n"
+        f"Machine: {data['machine']}; {data['seeds']} seed(s) per case, {data['jobs']} runs at a time; "
+        f"{_scope(data)}.\n\n"
         + "\n".join(table) + "\n\n" + "\n".join(lines) + ("\n" if lines else "")
         + "\nThe kernels are compiled per shape of case, not per case (docs/case-file.md, \"Which entries "
         "compile kernels\").\n")
     print(f"wrote {path}")
+
+
+def _scope(data: dict) -> str:
+    groups = data.get("groups") or []
+    what = f"the groups {', '.join(groups)}" if groups else "every case of the study"
+    soak = data.get("soak")
+    return what + (f", soaking {soak:g} s" if soak is not None else ", soaking as their case files say")
 
 
 def main(argv=None) -> int:
@@ -131,12 +198,20 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--baseline", type=Path, action="append", default=[],
                     help="another checkout of taichi_dem to time the same way (repeatable)")
+    ap.add_argument("--repeats", type=int, default=1, help="calls per code, the codes alternating")
+    ap.add_argument("--group", action="append", default=[], help="a case group only (repeatable; default all)")
+    ap.add_argument("--soak", type=float, help="soaking time of every case (s; default the case files')")
     ap.add_argument("--from-json", action="store_true", help="rewrite the page from the saved results")
     args = ap.parse_args(argv)
     if args.from_json:
         data = json.loads(RESULTS.read_text())
     else:
-        data = measure(args.seeds, args.jobs, [b.resolve() for b in args.baseline])
+        data = measure(args.seeds, args.jobs, [b.resolve() for b in args.baseline], args.repeats, args.group,
+                       args.soak)
+        if args.group or args.soak is not None:  # a part of the study: not the page's whole study
+            PART_RESULTS.write_text(json.dumps(data, indent=2))
+            print(f"{_scope(data)}:\n" + "\n".join(comparisons(data["rows"])) + f"\nsaved {PART_RESULTS}")
+            return 0
         RESULTS.write_text(json.dumps(data, indent=2))
     write_doc(data)
     return 0

@@ -28,7 +28,8 @@ Regenerate with `python benchmarks/write_benchmarks_md.py` (engine: `taichi-dem 
 renders: `python benchmarks/render_bench.py`; LIGGGHTS: `python benchmarks/vs_liggghts.py`;
 the bed chart: `python benchmarks/bed_accuracy.py`; the stability map:
 `python benchmarks/stability_map.py`; start-up and compilation:
-`python benchmarks/startup_bench.py`). `python benchmarks/write_benchmarks_md.py --from-json
+`python benchmarks/startup_bench.py`; the whole study: `python benchmarks/study_bench.py`;
+Dask's own share beside a batch: `python benchmarks/dask_overhead.py`). `python benchmarks/write_benchmarks_md.py --from-json
 benchmarks/results/engine.json` rewrites this page from the saved results without
 measuring. Machines are noisy: every figure below comes with the load average when it
 was taken, and comparisons are made inside one script run. This page holds the current
@@ -74,6 +75,7 @@ DOC_SECTIONS = (
     "liggghts-whole-process.md",  # the user's command against LIGGGHTS's (vs_liggghts.py --whole writes it)
     "startup-benchmarks.md",  # start-up and compilation (startup_bench.py writes it)
     "study-benchmarks.md",  # the whole study command against a baseline (study_bench.py writes it)
+    "dask-overhead.md",  # what Dask's own processes take beside a batch's runs (dask_overhead.py writes it)
     "liggghts-comparison.md",  # taichi_dem against LIGGGHTS 3.8
     "render-benchmarks.md",  # renders and frame writing
 )

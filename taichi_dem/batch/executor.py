@@ -50,8 +50,8 @@ DEFAULT_DASHBOARD = ":8787"
 # Dask settings of the LocalCluster: its periodic work takes from the runs beside it,
 # and a task here only waits on its run's process.  Each worker's statistical profiler
 # (every 10 ms) and memory monitor (0.1 s), and each process's event-loop tick (20 ms)
-# and system monitor (0.5 s), took about 22 % of a core in all with two workers; about
-# 2.5 % with these (docs/cluster.md).
+# and system monitor (0.5 s): measured in docs/dask-overhead.md
+# (benchmarks/dask_overhead.py).
 QUIET_CLUSTER = {"distributed.worker.profile.enabled": False, "distributed.worker.memory.monitor-interval": "1s",
                  "distributed.admin.tick.interval": "1s", "distributed.admin.system-monitor.interval": "5s"}
 
@@ -75,14 +75,19 @@ class ClusterOptions:
     dashboard: str | None = DEFAULT_DASHBOARD
     threads: int = 1
 
-    def leaves_cores_idle(self) -> bool:
-        """Whether the runs leave a core of their host idle, which a run's second
-        drawing process (render/drawing.py) could use: a LocalCluster's workers times
-        their threads below the cores; never on a running scheduler, whose workers are
-        taken to fill their hosts."""
+    @property
+    def local_workers(self) -> int:
+        """Worker processes of the LocalCluster."""
+        return self.jobs or machine_cores()
+
+    def leaves_cores_idle(self, runs: int) -> bool:
+        """Whether ``runs`` runs leave a core of their host idle, which a run's second
+        drawing process (render/drawing.py) could use: the LocalCluster's busy workers
+        (at most one per run) times their threads below the cores; never on a running
+        scheduler, whose workers are taken to fill their hosts."""
         if self.scheduler:
             return False
-        return (self.jobs or machine_cores()) * self.threads < machine_cores()
+        return min(self.local_workers, runs) * self.threads < machine_cores()
 
 
 @dataclass
@@ -121,7 +126,7 @@ def dask_client(options: ClusterOptions, echo=print):
     else:
         import dask
 
-        jobs = options.jobs or machine_cores()
+        jobs = options.local_workers
         with dask.config.set(QUIET_CLUSTER):  # read as the scheduler and workers start
             cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                    dashboard_address=options.dashboard, silence_logs=logging.ERROR)
@@ -227,11 +232,12 @@ def clear_staging(out: Path) -> None:
         staging.rmdir()
 
 
-def _request(run: BatchRun, out: Path, options: ClusterOptions) -> dict:
+def _request(run: BatchRun, out: Path, options: ClusterOptions, runs: int) -> dict:
+    """The task's request for ``run``, one of ``runs`` runs to do."""
     return {"key": run.key, "case_path": str(Path(run.case_path).resolve()), "overrides": list(run.overrides),
             "folder": str(run.folder.resolve()), "staging": str((out / STAGING_NAME).resolve()),
             "log": str((out / "logs" / run.log_name).resolve()), "threads": options.threads, "arch": "cpu",
-            "second_drawing_process": options.leaves_cores_idle()}
+            "second_drawing_process": options.leaves_cores_idle(runs)}
 
 
 class _Followed:
@@ -307,7 +313,7 @@ def execute(runs: list[BatchRun], out, options: ClusterOptions | None = None, ec
         executed = [o for o in outcomes.values() if o.state != "skipped"]
         timings["invocations"].append({
             "finished": datetime.datetime.now().isoformat(timespec="seconds"),
-            "elapsed_s": time.perf_counter() - started, "jobs": workers_count or (options.jobs or machine_cores()),
+            "elapsed_s": time.perf_counter() - started, "jobs": workers_count or options.local_workers,
             "scheduler": options.scheduler or "local", "runs_executed": len(executed),
             "runs_skipped": len(outcomes) - len(executed),
             "runs_failed": sum(1 for o in executed if o.state == "failed"),
@@ -340,7 +346,7 @@ def _submit_and_follow(client, todo: list[BatchRun], out: Path, options: Cluster
     costs = {run.key: run.cost_estimate() for run in todo}
     for run in sorted(todo, key=lambda r: -costs[r.key]):
         key = f"taichi_dem_run-{safe_name(run.key.replace('/', '_'))}-{uuid.uuid4().hex[:8]}"
-        future = client.submit(run_task, _request(run, out, options), key=key, priority=costs[run.key],
+        future = client.submit(run_task, _request(run, out, options, len(todo)), key=key, priority=costs[run.key],
                                retries=RETRIES, pure=False)
         futures[future] = run
     remaining = set(futures)

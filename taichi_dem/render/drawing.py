@@ -9,10 +9,12 @@ process draws the other charts.  A failure in either is a warning, never fatal: 
 run is complete by then.  Where the second process cannot start or dies, this process
 draws everything itself.
 
-The second process draws only once it has its imports, and it gets them only from
-idle cores.  Where it still has not when this process has drawn its own share (every
-core was busy: other runs of a batch on the same host), it would only take a core
-from them, so this process draws that share too and stops it.
+The second process draws only once it has its imports, which it gets from the cores
+the run leaves idle.  Where it still has not when this process has drawn its own
+share, and does not within about what the imports would cost here (IMPORTS_WAIT_S),
+the cores are busy with other work, beside which a process at nice 19 draws slowly:
+this process stops it and draws that share too.  (A batch whose runs fill the cores
+does not start it at all: batch/task.py, ``--draw-in-one-process``.)
 """
 from __future__ import annotations
 
@@ -20,6 +22,12 @@ import concurrent.futures
 import multiprocessing
 import sys
 from pathlib import Path
+
+# How long this process waits for the second process to finish its imports before
+# drawing that share itself: about what the imports cost here (VTK and matplotlib,
+# 1.9 s on the 2-core machine of BENCHMARKS.md), so that waiting never costs much more
+# than not waiting.
+IMPORTS_WAIT_S = 2.0
 
 
 def _import_drawing() -> None:
@@ -68,7 +76,9 @@ class Drawer:
     second process draws the renders and the diagnostics chart, this one the
     indices and bed charts (timed in docs/visualisation.md)."""
 
-    def __init__(self, renders: bool, plots: bool, second_process: bool = True):
+    def __init__(self, renders: bool, plots: bool, second_process: bool = True, prepare=_import_drawing):
+        """``prepare``: what the second process runs first (its imports; a test may
+        give another picklable callable)."""
         there = ([(_render_defaults, ())] if renders else []) + ([(_plot_run, (("diagnostics",),))] if plots else [])
         here = [(_plot_run, (("indices", "bed"),))] if plots else []
         self.shares = [tuple(there), tuple(here)]
@@ -77,7 +87,7 @@ class Drawer:
         if second_process and there and here:
             try:
                 self.pool = concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
-                self.imported = self.pool.submit(_import_drawing)
+                self.imported = self.pool.submit(prepare)
             except (OSError, RuntimeError) as exc:
                 _warn("starting the drawing process", exc)
                 self.pool = None
@@ -91,16 +101,18 @@ class Drawer:
         there, here = self.shares
         remote = self._hand_over(there, out)
         _draw_share(here, str(out))
-        if remote is None:
+        if remote is None and self.pool is not None:
+            concurrent.futures.wait([self.imported], timeout=IMPORTS_WAIT_S)
             remote = self._hand_over(there, out)
         if remote is None:
-            self._stop()  # no core was idle for it: now it would only take one from others
+            self._stop()  # the cores are busy with other work: this process draws faster
             _draw_share(there, str(out))
         self.drew_on = 1 if remote is None else 2
         if remote is not None:
             try:
                 remote.result()
             except concurrent.futures.process.BrokenProcessPool:
+                self.drew_on = 1
                 _draw_share(there, str(out))
             except Exception as exc:
                 _warn("drawing", exc)
@@ -116,15 +128,17 @@ class Drawer:
             return None
 
     def _stop(self) -> None:
-        """End the second process now, even mid-import."""
+        """End the second process now, even mid-import, and wait until it has ended.
+        (The executor has no public way to end a busy process before Python 3.14's
+        ``terminate_workers``; its ``_processes`` are multiprocessing processes.)"""
         if self.pool is None:
             return
-        if hasattr(self.pool, "terminate_workers"):  # Python 3.14
-            self.pool.terminate_workers()
-        else:
-            for process in list((getattr(self.pool, "_processes", None) or {}).values()):
-                process.terminate()
-        self.close()
+        processes = list((getattr(self.pool, "_processes", None) or {}).values())
+        for process in processes:
+            process.terminate()
+        self.close()  # the executor sees the ended process and breaks the pool
+        for process in processes:
+            process.join()
 
     def close(self) -> None:
         if self.pool is not None:
@@ -134,5 +148,7 @@ class Drawer:
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, exc_type, *exc) -> None:
+        if exc_type is not None:  # the run failed or was stopped: no drawing will come
+            self._stop()
         self.close()

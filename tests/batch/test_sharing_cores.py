@@ -13,17 +13,19 @@ from taichi_dem.batch.runs import BatchRun
 CASE = Path(__file__).resolve().parents[2] / "cases" / "demo.toml"
 
 
-@pytest.mark.parametrize("options, idle", [
-    (ClusterOptions(), False),                      # one single-threaded worker per core
-    (ClusterOptions(jobs=2), False),
-    (ClusterOptions(jobs=1), True),                 # a core left to the drawing
-    (ClusterOptions(jobs=1, threads=2), False),     # a run's threads take it
-    (ClusterOptions(jobs=1, scheduler="tcp://head:8786"), False),  # a cluster's workers fill their hosts
+@pytest.mark.parametrize("options, runs, idle", [
+    (ClusterOptions(), 5, False),                   # one single-threaded worker per core
+    (ClusterOptions(jobs=2), 5, False),
+    (ClusterOptions(), 1, True),                    # one run to do: the other core is left
+    (ClusterOptions(jobs=1), 5, True),              # a core left to the drawing
+    (ClusterOptions(jobs=1, threads=2), 5, False),  # a run's threads take it
+    (ClusterOptions(jobs=1, scheduler="tcp://head:8786"), 1, False),  # a cluster's workers fill their hosts
 ])
-def test_a_second_drawing_process_only_where_the_workers_leave_a_core_idle(monkeypatch, tmp_path, options, idle):
+def test_a_second_drawing_process_only_where_the_workers_leave_a_core_idle(monkeypatch, tmp_path, options, runs,
+                                                                             idle):
     monkeypatch.setattr(executor, "machine_cores", lambda: 2)
-    assert options.leaves_cores_idle() is idle
-    request = executor._request(BatchRun("a/seed1", CASE, (), tmp_path / "a"), tmp_path, options)
+    assert options.leaves_cores_idle(runs) is idle
+    request = executor._request(BatchRun("a/seed1", CASE, (), tmp_path / "a"), tmp_path, options, runs)
     assert request["second_drawing_process"] is idle
     assert ("--draw-in-one-process" in task.child_command(request, tmp_path / "staged")) is not idle
 
@@ -47,7 +49,8 @@ def test_the_run_process_passes_the_choice_to_its_drawer(monkeypatch, tmp_path, 
 
 def test_the_local_cluster_runs_without_the_periodic_work_a_batch_does_not_need():
     """QUIET_CLUSTER reaches the scheduler and the workers of the LocalCluster: no
-    statistical profiler, and the ticks and monitors at their slower intervals (ms)."""
+    statistical profiler, and the ticks and monitors at their slower intervals (ms).
+    The callbacks' names are distributed's own (2026.11): a new version may rename them."""
     with executor.dask_client(ClusterOptions(jobs=1, dashboard=None), echo=lambda *_: None) as client:
         workers = client.run(lambda dask_worker: {k: c.callback_time for k, c in dask_worker.periodic_callbacks.items()})
         scheduler = client.run_on_scheduler(

@@ -3,9 +3,12 @@ files as drawn in one, a dead second process or one that never got its imports f
 back to this one, a failure is a warning."""
 from __future__ import annotations
 
+import functools
 import os
 import signal
 import time
+
+import pytest
 
 from taichi_dem.render import drawing
 
@@ -45,16 +48,23 @@ def test_a_killed_drawing_process_leaves_the_drawing_to_this_one(bed_run):
 
 
 def test_a_second_process_still_importing_at_the_end_is_stopped_and_its_share_drawn_here(bed_run):
-    """Every core busy (a batch's other runs): the second process never got its
-    imports.  It stands for that here by working through a long task first."""
-    with drawing.Drawer(renders=True, plots=True) as drawer:
-        drawer.imported = drawer.pool.submit(time.sleep, 600)
+    """Every core busy with other work: the second process never got its imports.  A
+    preparation that never ends in time stands for them here."""
+    with drawing.Drawer(renders=True, plots=True, prepare=functools.partial(time.sleep, 600)) as drawer:
         processes = list(drawer.pool._processes.values())
         drawer.draw(bed_run)
         assert drawer.drew_on == 1
         assert drawer.pool is None
     assert processes and not any(p.is_alive() for p in processes)
     assert EXPECTED <= written(bed_run)
+
+
+def test_a_run_that_fails_stops_a_second_process_still_importing():
+    with pytest.raises(RuntimeError, match="the run failed"):
+        with drawing.Drawer(renders=True, plots=True, prepare=functools.partial(time.sleep, 600)) as drawer:
+            processes = list(drawer.pool._processes.values())
+            raise RuntimeError("the run failed")
+    assert processes and not any(p.is_alive() for p in processes)
 
 
 def test_a_failed_drawing_is_a_warning(not_a_run, capsys):
