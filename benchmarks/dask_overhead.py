@@ -24,11 +24,6 @@ DOC = ROOT / "docs" / "dask-overhead.md"
 RESULTS = ROOT / "benchmarks" / "results" / "dask_overhead.json"
 
 
-def _wait(seconds: float) -> int:
-    time.sleep(seconds)
-    return os.getpid()
-
-
 def _cpu_seconds(pid: int) -> float:
     with open(f"/proc/{pid}/stat") as f:
         fields = f.read().rsplit(")", 1)[1].split()
@@ -46,7 +41,7 @@ def shares(config: dict, window: float) -> dict:
                                silence_logs=logging.ERROR)
     with cluster, Client(cluster) as client:
         workers = sorted(client.run(os.getpid).values())
-        tasks = [client.submit(_wait, window + 5, pure=False) for _ in workers]
+        tasks = [client.submit(time.sleep, window + 5, pure=False) for _ in workers]
         time.sleep(2.5)
         pids = workers + [os.getpid()]
         before, started = [_cpu_seconds(p) for p in pids], time.perf_counter()

@@ -232,12 +232,13 @@ def clear_staging(out: Path) -> None:
         staging.rmdir()
 
 
-def _request(run: BatchRun, out: Path, options: ClusterOptions, runs: int) -> dict:
-    """The task's request for ``run``, one of ``runs`` runs to do."""
+def _request(run: BatchRun, out: Path, options: ClusterOptions, second_drawing_process: bool) -> dict:
+    """The task's request for ``run``; ``second_drawing_process`` as
+    ``ClusterOptions.leaves_cores_idle`` gives it for the call's runs."""
     return {"key": run.key, "case_path": str(Path(run.case_path).resolve()), "overrides": list(run.overrides),
             "folder": str(run.folder.resolve()), "staging": str((out / STAGING_NAME).resolve()),
             "log": str((out / "logs" / run.log_name).resolve()), "threads": options.threads, "arch": "cpu",
-            "second_drawing_process": options.leaves_cores_idle(runs)}
+            "second_drawing_process": second_drawing_process}
 
 
 class _Followed:
@@ -344,9 +345,10 @@ def _submit_and_follow(client, todo: list[BatchRun], out: Path, options: Cluster
     futures = {}
     by_key = {run.key: run for run in todo}
     costs = {run.key: run.cost_estimate() for run in todo}
+    drawing = options.leaves_cores_idle(len(todo))  # whether runs draw on a second process
     for run in sorted(todo, key=lambda r: -costs[r.key]):
         key = f"taichi_dem_run-{safe_name(run.key.replace('/', '_'))}-{uuid.uuid4().hex[:8]}"
-        future = client.submit(run_task, _request(run, out, options, len(todo)), key=key, priority=costs[run.key],
+        future = client.submit(run_task, _request(run, out, options, drawing), key=key, priority=costs[run.key],
                                retries=RETRIES, pure=False)
         futures[future] = run
     remaining = set(futures)

@@ -25,7 +25,8 @@ def test_a_second_drawing_process_only_where_the_workers_leave_a_core_idle(monke
                                                                              idle):
     monkeypatch.setattr(executor, "machine_cores", lambda: 2)
     assert options.leaves_cores_idle(runs) is idle
-    request = executor._request(BatchRun("a/seed1", CASE, (), tmp_path / "a"), tmp_path, options, runs)
+    request = executor._request(BatchRun("a/seed1", CASE, (), tmp_path / "a"), tmp_path, options,
+                                options.leaves_cores_idle(runs))
     assert request["second_drawing_process"] is idle
     assert ("--draw-in-one-process" in task.child_command(request, tmp_path / "staged")) is not idle
 
