@@ -5,8 +5,8 @@ The step, in order:
     grow_species -> half_kick -> drift -> grow -> record_skin_use -> check_runaway ->
     reset_loads -> wall_forces -> rebuild_if_due -> pair_forces ->
     collect_partner_loads -> half_kick
-and the loads of a given state (``compute_loads``): a build alone, then one such
-step with dt = 0 (nothing moves, springs are not advanced).
+and the loads of a given state (``compute_loads``): two such steps with dt = 0
+(nothing moves, springs are not advanced), the first with a build asked for.
 
 ``fused`` runs many steps in one kernel launch, on one thread or on a team of
 workers, one thread each (``execution.workers``; step.py): at a few thousand spheres
@@ -112,11 +112,9 @@ class Engine:
         self.Sphere = ti.types.struct(x=ti.types.vector(3, float), radius=float, species=ti.i32)
         launcher = lambda phases, **kw: Launcher(self.state, phases, self.halted, self.fields,
                                                  workers=self.workers, cost=self.slot_cost, **kw)
+        # The one kernel that steps, and that compute_loads launches too: the pair law and
+        # the lists' build, most of a shape's compilation, are compiled once.
         self.stepper = launcher(self.step_phases())
-        # A fresh build alone; compute_loads then takes the loads from a step of length
-        # zero, so the pair law is compiled once, in the step (its compilation is most
-        # of a shape's).
-        self.builder = launcher((Group("rebuild", self.rebuild()),), counts_steps=False)
         self.fields.finalize()
         self.gravity[None] = list(case.gravity)
         for part in (self.state, self.contact, self.walls, self.grid, self.swelling, self.runaway):
@@ -241,15 +239,17 @@ class Engine:
     # ------------------------------------------------------------ host API
     def compute_loads(self) -> None:
         """Rebuild the lists and evaluate forces for the current positions (needed
-        before the first step, and after state is loaded or spheres are added): a
-        fresh build, then one step of length zero, swelling off.  Its kicks and drift
-        move nothing (dt = 0), its springs advance by nothing, and its build is not
-        due (the lists are fresh), so what it changes is the loads: the walls' and
-        the pairs', summed in the order a step sums them.  The step count is kept."""
-        self.launch(self.builder, 1, 0.0, 0.0, False)
+        before the first step, and after state is loaded or spheres are added): two
+        steps of length zero, swelling off, the first with a build asked for.  Their
+        kicks and drift move nothing (dt = 0) and their springs advance by nothing.
+        The first step builds the lists, after it took the walls' loads from the walls'
+        lists of the last build, so the second, whose build is not due (the lists are
+        fresh), takes every load anew: the walls' and the pairs', summed in the order a
+        step sums them.  The step count is kept."""
+        self.grid.request_rebuild()
         steps_done = int(self.stepper.steps_done[None])
         try:
-            self.launch(self.stepper, 1, 0.0, 0.0, False)
+            self.launch(self.stepper, 2, 0.0, 0.0, False)
         finally:
             self.stepper.count_from(steps_done)
 

@@ -5,10 +5,21 @@ import taichi as ti
 
 
 @ti.func
-def effective(a, b):
-    """Harmonic combination a b / (a + b): effective radius R* or mass m*.
-    A wall enters as b = infinity, done by the caller (R* = r, m* = m)."""
-    return a * b / (a + b)
+def effective_pair(radius_i, radius_j, mass_i, mass_j):
+    """Effective radius and mass (R*, m*), the harmonic combinations a b / (a + b), of
+    two spheres, with one division: q = 1 / ((r_i + r_j)(m_i + m_j)),
+    R* = r_i r_j (m_i + m_j) q, m* = m_i m_j (r_i + r_j) q.  A wall enters as a sphere
+    of infinite radius and mass, done by the caller (R* = r, m* = m).
+
+    One division, not two, and one that needs only the radii and masses: the pair
+    loop waits on a chain of roots (the distance, sqrt(R* d), the damping's root), and
+    the compiler (fast math) moves a division of R* or m* into that chain, after the
+    multiplication by d, where q's runs beside the first root
+    (docs/notes/2026-12-21-pair-law-chain.md)."""
+    sum_r = radius_i + radius_j
+    sum_m = mass_i + mass_j
+    q = 1.0 / (sum_r * sum_m)
+    return radius_i * radius_j * sum_m * q, mass_i * mass_j * sum_r * q
 
 
 @ti.func

@@ -80,8 +80,9 @@ class ContactModel:
     @ti.func
     def sphere_pair(self, si, sj, radius_i, radius_j, mass_i, mass_j):
         """The record of a contact between spheres of species si and sj."""
-        return self.Pair(radius_i=radius_i, radius_j=radius_j, radius_eff=geometry.effective(radius_i, radius_j),
-                         mass_eff=geometry.effective(mass_i, mass_j), youngs=self.pair_youngs[si, sj],
+        radius_eff, mass_eff = geometry.effective_pair(radius_i, radius_j, mass_i, mass_j)
+        return self.Pair(radius_i=radius_i, radius_j=radius_j, radius_eff=radius_eff,
+                         mass_eff=mass_eff, youngs=self.pair_youngs[si, sj],
                          shear=self.pair_shear[si, sj], damping_normal=self.pair_damping_normal[si, sj],
                          damping_tangential=self.pair_damping_tangential[si, sj],
                          friction=self.pair_friction[si, sj])

@@ -50,18 +50,19 @@ def test_wall_overlap_and_inward_normal(axis, sign, plane):
 
 def test_effective_values_lever_arm_and_contact_point_velocity():
     @ti.kernel
-    def kinematics(v: VEC3, wi: VEC3, wj: VEC3, n: VEC3) -> ti.types.vector(6, ti.f64):
-        r_eff = geometry.effective(2e-3, 4e-3)
+    def kinematics(v: VEC3, wi: VEC3, wj: VEC3, n: VEC3) -> ti.types.vector(7, ti.f64):
+        r_eff, m_eff = geometry.effective_pair(2e-3, 4e-3, 3e-5, 2.4e-4)
         arm_i = geometry.lever_arm(2e-3, 1e-4)
         arm_j = geometry.lever_arm(4e-3, 1e-4)
         v_t = geometry.tangential_velocity(v, wi, wj, arm_i, arm_j, n)
-        return ti.Vector([r_eff, arm_i, arm_j, v_t[0], v_t[1], v_t[2]])
+        return ti.Vector([r_eff, m_eff, arm_i, arm_j, v_t[0], v_t[1], v_t[2]])
 
     v = np.array([0.1, 0.2, -0.3])
     wi, wj = np.array([1.0, 0.0, 2.0]), np.array([0.0, -3.0, 0.5])
     n = np.array([0.0, 0.0, 1.0])
-    r_eff, arm_i, arm_j, *v_t = kinematics(v, wi, wj, n)
+    r_eff, m_eff, arm_i, arm_j, *v_t = kinematics(v, wi, wj, n)
     assert r_eff == pytest.approx(2e-3 * 4e-3 / 6e-3, rel=1e-14)
+    assert m_eff == pytest.approx(3e-5 * 2.4e-4 / 2.7e-4, rel=1e-14)
     assert (arm_i, arm_j) == pytest.approx((2e-3 - 0.5e-4, 4e-3 - 0.5e-4), rel=1e-14)
     expected = v - v.dot(n) * n - np.cross(arm_i * wi + arm_j * wj, n)
     np.testing.assert_allclose(v_t, expected, rtol=1e-13)
