@@ -80,6 +80,7 @@ def both_paths(request):
         sim.step(STEPS - 10)
     late = {mode: state_of(sim) for mode, sim in sims.items()}
     late["team"]["handed_over"] = handed_over(sims["team"].engine)
+    late["fused"]["grid"] = request.param
     for sim in sims.values():
         sim.close()
     return early, late
@@ -108,6 +109,21 @@ def test_the_paths_agree_to_round_off_through_contacts_rebuilds_and_renumbering(
     assert np.abs(fused["v"] - parallel["v"]).max() < 1e-9 * np.abs(fused["v"]).max()
     assert np.abs(fused["omega"] - parallel["omega"]).max() < 1e-9 * np.abs(fused["omega"]).max()
     assert np.abs(fused["springs"] - parallel["springs"]).max() < 1e-7 * np.abs(fused["springs"]).max()
+
+
+def test_the_same_case_run_again_is_the_same_run_bit_for_bit(both_paths):
+    """What lets a study run a case once for every group that shows it
+    (study/matrix.py, CaseSpec.same_run_as): a second engine on the same case, in the
+    same process, ends the soak where the first did, to the last bit."""
+    _, late = both_paths
+    grid = late["fused"]["grid"]
+    sim = taichi_dem.Simulation(taichi_dem.load_case(swelling_bed("fused", grid, 1)))
+    sim.step(STEPS)
+    again = state_of(sim)
+    sim.close()
+    assert again["rebuilds"] == late["fused"]["rebuilds"] > 20
+    for key in ("x", "v", "omega", "radius", "mass", "pairs", "springs"):
+        np.testing.assert_array_equal(again[key], late["fused"][key], err_msg=key)
 
 
 def handed_over(engine) -> dict:

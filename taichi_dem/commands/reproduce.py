@@ -58,7 +58,7 @@ def register(subparsers) -> None:
 
 def reproduce_command(args: argparse.Namespace) -> int:
     from ..study.matrix import GROUP_NAMES, QuickSettings, cases_by_group
-    from ..study.runner import default_cases_dir, make_jobs, read_timings, run_jobs
+    from ..study.runner import default_cases_dir, distinct_runs, make_jobs, read_timings, run_jobs
 
     options = cluster_options(args)
     quick = None
@@ -72,12 +72,12 @@ def reproduce_command(args: argparse.Namespace) -> int:
     cases_dir = Path(args.cases) if args.cases else default_cases_dir()
     groups = [g for g in GROUP_NAMES if g in (args.group or GROUP_NAMES)]
     by_group = cases_by_group()
-    missing = [s.file_name for g in groups for s in by_group[g] if not (cases_dir / s.file_name).is_file()]
+    jobs = {g: make_jobs(by_group[g], args.seeds, out, cases_dir, quick) for g in groups}
+    all_jobs = distinct_runs([j for g in groups for j in jobs[g]])  # a shared run runs once
+    missing = sorted({j.case_path.name for j in all_jobs if not j.case_path.is_file()})
     if missing:
         raise UserError(f"{cases_dir} lacks {', '.join(missing)}; write the case files with "
                         f"'python -m taichi_dem.study.matrix --write {cases_dir}'")
-    jobs = {g: make_jobs(by_group[g], args.seeds, out, cases_dir, quick) for g in groups}
-    all_jobs = [j for g in groups for j in jobs[g]]
     started = time.perf_counter()
     where = f"on the scheduler {args.scheduler}" if args.scheduler else f"{args.jobs or 'one per core'} at a time"
     print(f"reproduce: {len(all_jobs)} runs ({args.seeds} seeds per case) in {len(groups)} groups "

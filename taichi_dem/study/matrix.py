@@ -128,10 +128,18 @@ class CaseSpec:
     parameter: float = math.nan           # the varied quantity (N, SR, k), for figures
     system: str = ""                      # scale study: "small" or "scaled-up"
     derived: dict = field(default_factory=dict)  # numbers behind the header (bed height...)
+    # The case whose runs this one reads, where both are the same simulation (same bed,
+    # seed and swelling; only the name and description differ): a study runs it once.
+    same_run_as: str = ""
 
     @property
     def file_name(self) -> str:
         return f"{self.name}.toml"
+
+    @property
+    def run_name(self) -> str:
+        """The case whose run folders hold this case's runs."""
+        return self.same_run_as or self.name
 
     @property
     def counts(self) -> dict[str, int]:
@@ -257,11 +265,15 @@ def _size_ratio_case(size_ratio: float, method: str, group: str, rate: float = D
     description = (f"{'Layered' if method == 'layered' else 'Mixed'} binary bed, size ratio {sr}"
                    + (f", k = {rate:g} 1/s" if group == "kinetics" else "") + ", study parameters (Table 1)")
     data = _case(name, description, box, (r_f, n_f), (r_c, n_c), rate, method=method)
+    same_run_as = ""
     if group == "kinetics":
         label, parameter = f"k = {rate:g} 1/s", rate
+        if rate == DEFAULT_RATE and method == "mixed":  # the size-ratio group's bed itself
+            same_run_as = f"mixed_sr{sr}"
     else:
         label, parameter = f"SR {sr}", size_ratio
-    return CaseSpec(name, group, data, header, label=label, parameter=parameter, derived={"bed_height": h0})
+    return CaseSpec(name, group, data, header, label=label, parameter=parameter, derived={"bed_height": h0},
+                    same_run_as=same_run_as)
 
 
 def size_ratio_cases() -> list[CaseSpec]:
@@ -279,6 +291,11 @@ def layered_cases() -> list[CaseSpec]:
 def study_cases() -> list[CaseSpec]:
     """Every case of the study, in the order of SPEC.md section 2."""
     return scale_cases() + cross_section_cases() + size_ratio_cases() + kinetics_cases() + layered_cases()
+
+
+def case_named(name: str) -> CaseSpec:
+    """The study's case of that name."""
+    return next(spec for spec in study_cases() if spec.name == name)
 
 
 def cases_by_group() -> dict[str, list[CaseSpec]]:

@@ -99,25 +99,18 @@ def _slab_note(result: GroupResult) -> str:
             "and vary between cases for that reason alone)")
 
 
-def consistency_checks(results: list[GroupResult], timings: dict) -> list[str]:
-    """kinetics_k0.003 is the same case as mixed_sr2 (same bed, seed and swelling): equal
-    numbers show the runs are reproducible; their wall times show the machine's variation."""
-    cases = {c.name: c for r in results for c in r.cases}
-    a, b = cases.get("mixed_sr2"), cases.get("kinetics_k0.003")
-    if a is None or b is None:
+def shared_runs(results: list[GroupResult]) -> list[str]:
+    """The cases that read another case's runs (CaseSpec.same_run_as), and why."""
+    shared = [c for r in results for c in r.cases if c.spec.same_run_as]
+    if not shared:
         return []
-    keys = ("S_end", "M1_end", "M2_end", "vbar_p_mean")
-    same = all(np.allclose(a.values[k], b.values[k], rtol=1e-9, equal_nan=True) for k in keys if len(a.values[k]) == len(b.values[k]))
-    wa = [timings.get("runs", {}).get(f"mixed_sr2/seed{s}", {}).get("wall_s", math.nan) for s in a.seeds]
-    wb = [timings.get("runs", {}).get(f"kinetics_k0.003/seed{s}", {}).get("wall_s", math.nan) for s in b.seeds]
-    return ["## Consistency checks", "",
-            f"- `kinetics_k0.003` is the same case as `mixed_sr2` (the SR 2 mixed bed at k = 0.003 1/s, same "
-            f"seeds), run separately: their final S, M1, M2 and mean vbar_p are "
-            f"{'identical' if same else 'NOT identical'} "
-            f"(S_end {', '.join(_f(v, 6) for v in a.values['S_end'])} against "
-            f"{', '.join(_f(v, 6) for v in b.values['S_end'])}). Their wall times: "
-            f"{', '.join(_f(v) for v in wa)} s against {', '.join(_f(v) for v in wb)} s, the same work: the "
-            "difference is the machine's load and engine changes between the two runs' starts.", ""]
+    lines = ["## Shared runs", ""]
+    for c in shared:
+        lines.append(f"- `{c.name}` is the same simulation as `{c.spec.same_run_as}` (same bed, seeds and swelling; "
+                     "only the name differs), so the study runs it once and both groups read those runs "
+                     f"(`{c.spec.same_run_as}/seedK`). The test suite checks that the same case run again is the same "
+                     "run to the last bit (tests/test_step_paths.py).")
+    return lines + [""]
 
 
 def numbers_table(result: GroupResult) -> str:
@@ -427,15 +420,16 @@ def _shrink_png(path: Path) -> None:
     im.save(path, optimize=True, **({"dpi": dpi} if dpi else {}))  # a print size survives the shrink
 
 
+def runs_wall_time(timings: dict, cases) -> tuple[float, int]:
+    """The wall times of the runs of ``cases`` summed, and their count; a run that
+    several cases read (shared_runs) counted once."""
+    keys = {f"{c.spec.run_name}/seed{seed}" for c in cases for seed in c.seeds}
+    records = [timings.get("runs", {}).get(key) for key in keys]
+    return sum(rec["wall_s"] for rec in records if rec), sum(1 for rec in records if rec)
+
+
 def group_wall_times(timings: dict, result: GroupResult) -> tuple[float, int]:
-    total, n = 0.0, 0
-    for c in result.cases:
-        for seed in c.seeds:
-            rec = timings.get("runs", {}).get(f"{c.name}/seed{seed}")
-            if rec:
-                total += rec["wall_s"]
-                n += 1
-    return total, n
+    return runs_wall_time(timings, result.cases)
 
 
 def run_time_table(results: list[GroupResult], timings: dict) -> list[str]:
@@ -444,10 +438,11 @@ def run_time_table(results: list[GroupResult], timings: dict) -> list[str]:
     import json
 
     rows = []
+    shown = {c.name for r in results for c in r.cases}
     for result in results:
-        for c in result.cases:
+        for c in (c for c in result.cases if c.spec.same_run_as not in shown):  # a shared run: its own case's row
             for seed, folder in zip(c.seeds, c.folders):
-                rec = timings.get("runs", {}).get(f"{c.name}/seed{seed}")
+                rec = timings.get("runs", {}).get(f"{c.spec.run_name}/seed{seed}")
                 try:
                     meta = json.loads((Path(folder) / "run.json").read_text())
                 except (OSError, ValueError):
@@ -516,15 +511,13 @@ def write_report(path: Path, results: list[GroupResult], figures: dict[str, list
                 lines += [f"**Code**: {missing} of {len(codes)} runs started before the runner recorded the package "
                           f"sources; the others started from {len(known)} version(s) ({', '.join(known)}). The "
                           "engine was being edited in the same working tree while the study ran, so runs may "
-                          "differ in engine version (see 'Consistency checks' at the end).", ""]
+                          "differ in engine version.", ""]
             else:
                 lines += [f"**Code**: the runs started from {len(known)} different package-source versions "
                           f"({', '.join(known)}): the sources changed while the study ran.", ""]
-    total_runs = 0.0
+    total_runs, _ = runs_wall_time(timings, [c for r in results for c in r.cases])
     summary_rows = []
     for result in results:
-        wall, n = group_wall_times(timings, result)
-        total_runs += wall
         for f in findings(result, quick):
             if f.verdict != "observation":
                 summary_rows.append((GROUP_HEADINGS[result.group], f))
@@ -559,7 +552,7 @@ def write_report(path: Path, results: list[GroupResult], figures: dict[str, list
         lines += [f"**Wall time**: {wall:.0f} s over {n} runs (sum of single-core run times) on the machine "
                   "above.", ""]
         lines += ["**Against the study**:", "", findings_table(findings(result, quick)), ""]
-    lines += consistency_checks(results, timings)
+    lines += shared_runs(results)
     lines += run_time_table(results, timings)
     path.write_text("\n".join(lines).rstrip() + "\n")
     return path

@@ -29,7 +29,9 @@ def default_cases_dir() -> Path:
 
 @dataclass(frozen=True)
 class RunJob:
-    """One run: a case of the matrix at one seed, in its own folder."""
+    """One run: a case of the matrix at one seed, in its own folder.  A case that is
+    the same simulation as another (``CaseSpec.same_run_as``) gets that case's job:
+    its file, folder and key, so that a study runs it once."""
 
     spec: CaseSpec
     seed: int
@@ -39,7 +41,7 @@ class RunJob:
 
     @property
     def key(self) -> str:
-        return f"{self.spec.name}/seed{self.seed}"
+        return f"{self.spec.run_name}/seed{self.seed}"
 
     @property
     def all_overrides(self) -> list[str]:
@@ -62,13 +64,26 @@ class RunJob:
 
 
 def make_jobs(specs: list[CaseSpec], seeds: int, out: Path, cases_dir: Path, quick=None) -> list[RunJob]:
+    from .matrix import case_named
+
     jobs = []
     for spec in specs:
-        case_path = cases_dir / spec.file_name
-        overrides = tuple(quick.overrides(spec)) if quick else ()
+        ran = case_named(spec.same_run_as) if spec.same_run_as else spec
+        case_path = cases_dir / ran.file_name
+        overrides = tuple(quick.overrides(ran)) if quick else ()
         for seed in range(1, seeds + 1):
-            jobs.append(RunJob(spec, seed, case_path, out / spec.name / f"seed{seed}", overrides))
+            jobs.append(RunJob(spec, seed, case_path, out / ran.name / f"seed{seed}", overrides))
     return jobs
+
+
+def distinct_runs(jobs: list[RunJob]) -> list[RunJob]:
+    """The jobs with one job per run (key), the first of each, in order."""
+    seen, out = set(), []
+    for job in jobs:
+        if job.key not in seen:
+            seen.add(job.key)
+            out.append(job)
+    return out
 
 
 @dataclass

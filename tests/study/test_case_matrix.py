@@ -134,3 +134,20 @@ def test_write_cases_leaves_the_reference_file_alone(tmp_path):
     written = matrix.write_cases(tmp_path)
     assert (tmp_path / "mixed_sr2.toml").read_text() == "# hand-written\n"
     assert len(written) == len(EXPECTED_NAMES) - 1
+
+
+def test_a_case_that_shares_another_case_s_runs_is_the_same_simulation():
+    """A study runs kinetics_k0.003 as mixed_sr2 (CaseSpec.same_run_as): their files
+    give the same case in everything but name and description."""
+    import dataclasses
+
+    shared = [s for s in matrix.study_cases() if s.same_run_as]
+    assert [(s.name, s.same_run_as) for s in shared] == [("kinetics_k0.003", "mixed_sr2")]
+    for spec in shared:
+        case = taichi_dem.load_case(CASES / spec.file_name)
+        target = taichi_dem.load_case(CASES / f"{spec.same_run_as}.toml")
+        assert case != target
+        assert dataclasses.replace(case, name=target.name, description=target.description, source=target.source) == target
+        # the rate is the one thing the kinetics group varies, and the other cases differ in it
+        rates = {s.name: s.parameter for s in matrix.cases_by_group()["kinetics"]}
+        assert rates[spec.name] == matrix.DEFAULT_RATE

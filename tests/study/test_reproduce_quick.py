@@ -10,6 +10,8 @@ from taichi_dem.cli import main
 
 GROUP = "kinetics"  # three runs and the t-tests between them
 CASES = ("kinetics_k0.001", "kinetics_k0.003", "kinetics_k0.006")
+# kinetics_k0.003 is the SR 2 mixed bed itself: the study runs it as mixed_sr2, once
+RUNS = ("kinetics_k0.001", "mixed_sr2", "kinetics_k0.006")
 TINY = ["--quick-divisor", "16", "--quick-soak", "1.5"]  # ~140 spheres, 1.5 s of soaking
 SEEDS = (1, 2)
 
@@ -30,7 +32,7 @@ def reproduce(root, capsys, *extra):
 def test_reproduce_runs_draws_reports_then_skips_and_reruns(study, capsys):
     code, out = reproduce(study, capsys)
     assert code == 0, out
-    runs = {(c, k): study / "study" / c / f"seed{k}" for c in CASES for k in SEEDS}
+    runs = {(c, k): study / "study" / c / f"seed{k}" for c in RUNS for k in SEEDS}
     for (c, k), folder in runs.items():
         assert json.loads((folder / "run.json").read_text())["status"] == "complete"
         assert f"done {c}/seed{k}" in out
@@ -48,13 +50,16 @@ def test_reproduce_runs_draws_reports_then_skips_and_reruns(study, capsys):
     assert "Student's t-test on the per-seed mean vbar_p" in report
     assert re.search(r"k = 0.001 1/s: S [0-9.e-]+ → [0-9.e-]+ \(p = ", report), report  # paired test per case
     timings = json.loads((study / "study" / "timings.json").read_text())
-    assert set(timings["runs"]) == {f"{c}/seed{k}" for c in CASES for k in SEEDS}
+    assert set(timings["runs"]) == {f"{c}/seed{k}" for c in RUNS for k in SEEDS}
+    assert not (study / "study" / "kinetics_k0.003").exists()
+    assert "`kinetics_k0.003` is the same simulation as `mixed_sr2`" in report
+    assert all(f"| `{c}` | 2 |" in report for c in CASES)  # each case of the group has its numbers
 
     # second call: every run is complete, nothing reruns
     mtimes = {c: (f / "run.json").stat().st_mtime_ns for c, f in runs.items()}
     code, out = reproduce(study, capsys)
     assert code == 0
-    assert all(f"skip {c}/seed{k}" in out for c in CASES for k in SEEDS)
+    assert all(f"skip {c}/seed{k}" in out for c in RUNS for k in SEEDS)
     assert "run  " not in out and "Dask:" not in out
     assert {c: (f / "run.json").stat().st_mtime_ns for c, f in runs.items()} == mtimes
 

@@ -63,7 +63,7 @@ def test_layered_disagreement_is_reported_and_kinetics_p_values(tmp_path):
     kin = GroupResult("kinetics", kin_cases, group_comparisons("kinetics", kin_cases))
     assert len(kin.comparisons) == 3 and all(np.isfinite(c.replicate_p) for c in kin.comparisons)
     figures = {"layered": group_figures(lay, tmp_path / "lay"), "kinetics": group_figures(kin, tmp_path / "kin")}
-    timings = {"runs": {f"{c.name}/seed{k}": {"wall_s": 2.0} for c in kin_cases for k in c.seeds},
+    timings = {"runs": {f"{c.spec.run_name}/seed{k}": {"wall_s": 2.0} for c in kin_cases for k in c.seeds},
                "invocations": [{"elapsed_s": 10.0, "jobs": 2, "runs_executed": 9, "runs_skipped": 0}]}
     report = write_report(tmp_path / "REPRODUCTION.md", [kin, lay], figures, timings, "taichi-dem reproduce",
                           quick=False, seeds=3, root=tmp_path).read_text()
