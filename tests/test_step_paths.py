@@ -118,7 +118,8 @@ def test_the_same_case_run_again_is_the_same_run_bit_for_bit(both_paths):
     _, late = both_paths
     grid = late["fused"]["grid"]
     sim = taichi_dem.Simulation(taichi_dem.load_case(swelling_bed("fused", grid, 1)))
-    sim.step(STEPS)
+    sim.step(10)  # as the first did: on the hashed grid the host sorts between launches
+    sim.step(STEPS - 10)
     again = state_of(sim)
     sim.close()
     assert again["rebuilds"] == late["fused"]["rebuilds"] > 20
