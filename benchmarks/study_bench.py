@@ -8,8 +8,10 @@ script run one after another on this machine, so a change of load hits both; the
 ratio is the baseline's wall time over this checkout's.
 
 - wall: the whole command (Dask's start, every run, the figures);
-- runs: the sum of the runs' wall times (timings.json: each on one core, process
-  start to end), and of their soaking loops alone (each run.json's `wall_time`);
+- runs: how many runs the call made (a code that runs a case that is another case's
+  simulation once, docs/study.md, makes fewer for the same cases), the sum of their
+  wall times (timings.json: each on one core, process start to end), and of their
+  soaking loops alone (each run.json's `wall_time`);
 - kernels: the files the call left in the kernel cache (one per compiled kernel);
 - load: the 1-minute load average before and after, and its mean over the runs.
 
@@ -119,14 +121,17 @@ def measure(seeds: int, jobs: int, baselines: list[Path], repeats: int = 1, grou
 
 
 def _compared(base: dict, ours: dict) -> bool:
-    return base["runs"] == ours["runs"] and ours["runs"] > 0
+    """Both calls did the same selection of cases with every run they started complete
+    (their run counts may differ: a code runs a shared case once, docs/study.md)."""
+    return all(r["runs"] > 0 and not r.get("failed") and not r.get("exit") for r in (base, ours))
 
 
 def _comparison(base: dict, ours: dict) -> str:
     """One repeat's comparison of a baseline's call with this checkout's."""
     if not _compared(base, ours):
-        return (f"not compared, its call completed {base['runs']} runs and this checkout's {ours['runs']} "
-                f"(exit status {base.get('exit', 0)} / {ours.get('exit', 0)})")
+        return (f"not compared, its call completed {base['runs']} runs ({base.get('failed') or 0} failed) and this "
+                f"checkout's {ours['runs']} ({ours.get('failed') or 0} failed; exit status {base.get('exit', 0)} / "
+                f"{ours.get('exit', 0)})")
     return (f"the whole call {base['wall_s']:.0f} s -> {ours['wall_s']:.0f} s, "
             f"{base['wall_s'] / ours['wall_s']:.2f}x faster; the runs' sum {base['runs_s']:.0f} -> "
             f"{ours['runs_s']:.0f} s ({base['runs_s'] / ours['runs_s']:.2f}x), of which soaking "
