@@ -80,7 +80,6 @@ def both_paths(request):
         sim.step(STEPS - 10)
     late = {mode: state_of(sim) for mode, sim in sims.items()}
     late["team"]["handed_over"] = handed_over(sims["team"].engine)
-    late["fused"]["grid"] = request.param
     for sim in sims.values():
         sim.close()
     return early, late
@@ -111,12 +110,12 @@ def test_the_paths_agree_to_round_off_through_contacts_rebuilds_and_renumbering(
     assert np.abs(fused["springs"] - parallel["springs"]).max() < 1e-7 * np.abs(fused["springs"]).max()
 
 
-def test_the_same_case_run_again_is_the_same_run_bit_for_bit(both_paths):
+def test_the_same_case_run_again_is_the_same_run_bit_for_bit(both_paths, request):
     """What lets a study run a case once for every group that shows it
     (study/matrix.py, CaseSpec.same_run_as): a second engine on the same case, in the
     same process, ends the soak where the first did, to the last bit."""
     _, late = both_paths
-    grid = late["fused"]["grid"]
+    grid = request.node.callspec.params["both_paths"]
     sim = taichi_dem.Simulation(taichi_dem.load_case(swelling_bed("fused", grid, 1)))
     sim.step(10)  # as the first did: on the hashed grid the host sorts between launches
     sim.step(STEPS - 10)

@@ -253,7 +253,8 @@ def _size_ratio_case(size_ratio: float, method: str, group: str, rate: float = D
     else:
         what = f"Mixed binary bed, SR {sr}: both species randomly interleaved"
         where = "SPEC.md section 2, group 3"
-    name = name or (f"layered_sr{sr}" if method == "layered" else f"mixed_sr{sr}")
+    bed_name = f"layered_sr{sr}" if method == "layered" else f"mixed_sr{sr}"  # the size-ratio groups' name
+    name = name or bed_name
     header = (
         f"{what} ({where}).",
         f"{n_f} fine spheres (r = {r_f:g} m) and {n_c} coarse (r = {r_c:g} m) in a "
@@ -268,8 +269,8 @@ def _size_ratio_case(size_ratio: float, method: str, group: str, rate: float = D
     same_run_as = ""
     if group == "kinetics":
         label, parameter = f"k = {rate:g} 1/s", rate
-        if rate == DEFAULT_RATE and method == "mixed":  # the size-ratio group's bed itself
-            same_run_as = f"mixed_sr{sr}"
+        if rate == DEFAULT_RATE:  # the size-ratio group's bed itself
+            same_run_as = bed_name
     else:
         label, parameter = f"SR {sr}", size_ratio
     return CaseSpec(name, group, data, header, label=label, parameter=parameter, derived={"bed_height": h0},

@@ -23,6 +23,7 @@ import numpy as np
 
 from .figures import GROUP_TITLES
 from .results import CaseResult, GroupResult
+from .runner import run_key
 
 MAX_FIGURE_BYTES = 200_000
 GROUP_HEADINGS = {
@@ -423,13 +424,9 @@ def _shrink_png(path: Path) -> None:
 def runs_wall_time(timings: dict, cases) -> tuple[float, int]:
     """The wall times of the runs of ``cases`` summed, and their count; a run that
     several cases read (shared_runs) counted once."""
-    keys = {f"{c.spec.run_name}/seed{seed}" for c in cases for seed in c.seeds}
+    keys = sorted({run_key(c.spec, seed) for c in cases for seed in c.seeds})
     records = [timings.get("runs", {}).get(key) for key in keys]
     return sum(rec["wall_s"] for rec in records if rec), sum(1 for rec in records if rec)
-
-
-def group_wall_times(timings: dict, result: GroupResult) -> tuple[float, int]:
-    return runs_wall_time(timings, result.cases)
 
 
 def run_time_table(results: list[GroupResult], timings: dict) -> list[str]:
@@ -442,7 +439,7 @@ def run_time_table(results: list[GroupResult], timings: dict) -> list[str]:
     for result in results:
         for c in (c for c in result.cases if c.spec.same_run_as not in shown):  # a shared run: its own case's row
             for seed, folder in zip(c.seeds, c.folders):
-                rec = timings.get("runs", {}).get(f"{c.spec.run_name}/seed{seed}")
+                rec = timings.get("runs", {}).get(run_key(c.spec, seed))
                 try:
                     meta = json.loads((Path(folder) / "run.json").read_text())
                 except (OSError, ValueError):
@@ -548,7 +545,7 @@ def write_report(path: Path, results: list[GroupResult], figures: dict[str, list
             lines += [comp, ""]
         if result.missing:
             lines += [f"Missing (not finished): {', '.join(result.missing)}.", ""]
-        wall, n = group_wall_times(timings, result)
+        wall, n = runs_wall_time(timings, result.cases)
         lines += [f"**Wall time**: {wall:.0f} s over {n} runs (sum of single-core run times) on the machine "
                   "above.", ""]
         lines += ["**Against the study**:", "", findings_table(findings(result, quick)), ""]

@@ -27,6 +27,12 @@ def default_cases_dir() -> Path:
     return here if here.is_dir() else Path("cases")
 
 
+def run_key(spec: CaseSpec, seed: int) -> str:
+    """The key of a case's run at one seed (timings.json, the batch's task names): a
+    case that shares another's runs (``CaseSpec.same_run_as``) has that case's key."""
+    return f"{spec.run_name}/seed{seed}"
+
+
 @dataclass(frozen=True)
 class RunJob:
     """One run: a case of the matrix at one seed, in its own folder.  A case that is
@@ -41,7 +47,7 @@ class RunJob:
 
     @property
     def key(self) -> str:
-        return f"{self.spec.run_name}/seed{self.seed}"
+        return run_key(self.spec, self.seed)
 
     @property
     def all_overrides(self) -> list[str]:

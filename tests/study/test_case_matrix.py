@@ -143,11 +143,11 @@ def test_a_case_that_shares_another_case_s_runs_is_the_same_simulation():
 
     shared = [s for s in matrix.study_cases() if s.same_run_as]
     assert [(s.name, s.same_run_as) for s in shared] == [("kinetics_k0.003", "mixed_sr2")]
+    # the rate is the one thing the kinetics group varies; the shared case has the default
+    rates = {s.name: s.parameter for s in matrix.cases_by_group()["kinetics"]}
     for spec in shared:
         case = taichi_dem.load_case(CASES / spec.file_name)
         target = taichi_dem.load_case(CASES / f"{spec.same_run_as}.toml")
         assert case != target
         assert dataclasses.replace(case, name=target.name, description=target.description, source=target.source) == target
-        # the rate is the one thing the kinetics group varies, and the other cases differ in it
-        rates = {s.name: s.parameter for s in matrix.cases_by_group()["kinetics"]}
         assert rates[spec.name] == matrix.DEFAULT_RATE
