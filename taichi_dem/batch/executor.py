@@ -232,13 +232,14 @@ def clear_staging(out: Path) -> None:
         staging.rmdir()
 
 
-def _request(run: BatchRun, out: Path, options: ClusterOptions, second_drawing_process: bool) -> dict:
-    """The task's request for ``run``; ``second_drawing_process`` as
-    ``ClusterOptions.leaves_cores_idle`` gives it for the call's runs."""
+def _request(run: BatchRun, out: Path, options: ClusterOptions, draw_in_worker: bool) -> dict:
+    """The task's request for ``run``; ``draw_in_worker``: where the call's runs fill
+    their hosts' cores (not ``ClusterOptions.leaves_cores_idle``), the worker draws
+    each run's renders and plots, not the run's process (batch/task.py)."""
     return {"key": run.key, "case_path": str(Path(run.case_path).resolve()), "overrides": list(run.overrides),
             "folder": str(run.folder.resolve()), "staging": str((out / STAGING_NAME).resolve()),
             "log": str((out / "logs" / run.log_name).resolve()), "threads": options.threads, "arch": "cpu",
-            "second_drawing_process": second_drawing_process}
+            "draw_in_worker": draw_in_worker}
 
 
 class _Followed:
@@ -345,10 +346,10 @@ def _submit_and_follow(client, todo: list[BatchRun], out: Path, options: Cluster
     futures = {}
     by_key = {run.key: run for run in todo}
     costs = {run.key: run.cost_estimate() for run in todo}
-    drawing = options.leaves_cores_idle(len(todo))  # whether runs draw on a second process
+    in_worker = not options.leaves_cores_idle(len(todo))  # no core left for a run's second drawing process
     for run in sorted(todo, key=lambda r: -costs[r.key]):
         key = f"taichi_dem_run-{safe_name(run.key.replace('/', '_'))}-{uuid.uuid4().hex[:8]}"
-        future = client.submit(run_task, _request(run, out, options, drawing), key=key, priority=costs[run.key],
+        future = client.submit(run_task, _request(run, out, options, in_worker), key=key, priority=costs[run.key],
                                retries=RETRIES, pure=False)
         futures[future] = run
     remaining = set(futures)

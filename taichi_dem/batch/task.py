@@ -12,7 +12,11 @@ The task starts a fresh process, ``python -m taichi_dem.batch.task --case ... --
 * a crash inside Taichi ends that run's process, not the worker.
 
 The price is the start of a Python process per run (docs/cluster.md gives the measured
-figure; ``benchmarks/run_isolation.py`` measures it).  The child stops with the worker
+figure; ``benchmarks/run_isolation.py`` measures it).  Where the batch's runs fill
+their host's cores (``draw_in_worker``), the process does not draw: once it has ended
+with a complete run, the task draws its renders and plots in the worker's own process
+(:func:`draw_in_worker`), which keeps VTK and matplotlib imported from one run to the
+next.  The child stops with the worker
 that started it: the kernel sends it SIGTERM when its parent dies (``PR_SET_PDEATHSIG``
 on Linux; a watchdog thread does the same when its parent changes), on which a soaking
 run writes its checkpoint and ends "interrupted" (a run still preparing its bed ends at
@@ -20,7 +24,7 @@ once), so the rerun Dask schedules elsewhere is the only one writing.
 
 The run is written into a fresh staging folder ``OUT/.staging/<name>.<token>/run``
 beside an ``attempt.json`` (worker, host, process ids), and moved into its run folder
-with one ``rename`` when the child exits: a run folder is either absent or holds one
+with one ``rename`` when the child exits (and the worker has drawn it): a run folder is either absent or holds one
 attempt's whole output, and a complete run folder found there at that moment is never
 replaced.  A child killed or stopped by a signal raises :class:`RunInterrupted`, so
 Dask's ``retries`` run it again; a child that fails on its own (a case error, an
@@ -61,6 +65,10 @@ STOP_GRACE_S = 120.0
 STOPPED_CODES = (128 + signal.SIGINT, 128 + signal.SIGTERM)  # the run command's exit after a stop
 
 
+# One run drawn at a time in a worker's process (draw_in_worker)
+_DRAWING = threading.Lock()
+
+
 class RunInterrupted(RuntimeError):
     """The run's process was killed by a signal while its worker lived on."""
 
@@ -87,8 +95,8 @@ def child_command(request: dict, staged: Path, resume: bool = False) -> list[str
         cmd.append("--resume")
     if request.get("threads"):
         cmd += ["--threads", str(request["threads"])]
-    if not request.get("second_drawing_process", True):
-        cmd.append("--draw-in-one-process")
+    if request.get("draw_in_worker"):
+        cmd.append("--no-drawing")
     for o in request["overrides"]:
         cmd += ["--set", o]
     return cmd
@@ -186,9 +194,11 @@ def run_task(request: dict) -> dict:
 
     ``request``: ``key``, ``case_path``, ``overrides`` (list of ``KEY=VALUE``),
     ``folder`` (the run folder), ``staging`` (the staging root, on the same file system),
-    ``log`` (the child's console output), ``threads`` (Taichi CPU threads), ``arch``.
+    ``log`` (the child's console output), ``threads`` (Taichi CPU threads), ``arch``,
+    ``draw_in_worker`` (the child leaves its renders and plots to this process).
     Returns ``key``, ``state`` ("complete" or "failed"), ``message``, ``resumed``
-    (whether it continued an earlier attempt's checkpoint), ``wall_s``, ``host``,
+    (whether it continued an earlier attempt's checkpoint), ``wall_s`` (the child's
+    whole process and this process's drawing of it), ``host``,
     ``worker``, ``worker_pid``, ``child_pid``, ``returncode``, ``load_average``
     (1-minute load samples on the worker's host while the run went) and ``code`` (a
     hash of the package sources the run started from).
@@ -243,6 +253,10 @@ def run_task(request: dict) -> dict:
                              + f"; log {log_path}")
     result = {**info, "state": "failed", "message": "", "wall_s": wall, "returncode": rc, "load_average": loads}
     if rc == 0 and folder_status(staged, expected) == COMPLETE:
+        if request.get("draw_in_worker"):
+            with open(log_path, "a") as log:
+                draw_in_worker(request, staged, log)
+            result["wall_s"] = time.perf_counter() - started
         result.update(_move_into_place(staged, folder, expected))
         if resumed and not result.get("message"):
             result["message"] = "resumed from an earlier attempt's checkpoint"
@@ -253,6 +267,32 @@ def run_task(request: dict) -> dict:
             os.rename(staged, folder)
     shutil.rmtree(attempt_dir, ignore_errors=True)
     return result
+
+
+def draw_in_worker(request: dict, staged: Path, log) -> None:
+    """Draw the finished run's renders and plots into ``staged`` here, in the worker's
+    process, which keeps VTK and matplotlib imported (and their first figure's set-up
+    done) for every later run it draws, where each run's own process would pay them
+    again.  One drawing at a time per process (pyplot's figures are process-wide);
+    warnings (a picture that failed) go to the run's console ``log``, as they do from
+    its own process.  The run is complete before this: a failed picture never fails it."""
+    import logging
+
+    from ..commands.run import drawer_for
+    from ..config import load_case
+
+    case = load_case(request["case_path"], overrides=list(request["overrides"]))
+    os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa's software renderer: the other cores run other runs
+    handler = logging.StreamHandler(log)
+    handler.setLevel(logging.WARNING)
+    logger = logging.getLogger("taichi_dem")
+    with _DRAWING:
+        logger.addHandler(handler)
+        try:
+            with drawer_for(case, second_process=False, messages=log) as drawer:
+                drawer.draw(staged)
+        finally:
+            logger.removeHandler(handler)
 
 
 def _move_into_place(staged: Path, folder: Path, expected) -> dict:
@@ -318,8 +358,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--arch", default="cpu")
     p.add_argument("--threads", type=int)
     p.add_argument("--resume", action="store_true", help="continue the soak from the folder's checkpoint")
-    p.add_argument("--draw-in-one-process", action="store_true",
-                   help="draw the renders and plots in this process: the host's other cores are busy with other runs")
+    p.add_argument("--no-drawing", action="store_true",
+                   help="leave the renders and plots to the task's worker, which draws them once this process has "
+                        "ended: the host's cores are busy with other runs")
     p.add_argument("--parent-pid", type=int, required=True)
     args = p.parse_args(argv)
     _die_with_parent(args.parent_pid)
@@ -330,7 +371,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         case = load_case(args.case, overrides=args.overrides)
         out = run_case(case, Path(args.out), arch=args.arch, threads=args.threads, progress=False,
-                       resume=args.resume, second_drawing_process=not args.draw_in_one_process)
+                       resume=args.resume, draw=not args.no_drawing)
     except UserError as exc:
         print(f"taichi-dem: error: {exc}", file=sys.stderr)
         return 2

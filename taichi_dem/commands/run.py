@@ -102,12 +102,15 @@ def describe_work(case) -> str:
 
 
 def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress: bool | None = None,
-             resume: bool = False, second_drawing_process: bool = True) -> Path:
+             resume: bool = False, draw: bool = True) -> Path:
     """Prepare and soak a case into the run folder ``out`` (``resume``: continue its
-    soak from the folder's checkpoint), then draw its default renders and plots (what
-    ``taichi-dem run`` does after checking its arguments).  The second drawing process
-    (unless ``second_drawing_process`` is false: a batch whose runs fill the cores)
-    starts with the run, so that its imports overlap the soak (render/drawing.py)."""
+    soak from the folder's checkpoint), then, unless ``draw`` is false (a batch task
+    draws them in its worker: batch/task.py), draw its default renders and plots
+    (what ``taichi-dem run`` does after checking its arguments).  The second drawing
+    process starts with the run, so that its imports overlap the soak
+    (render/drawing.py)."""
+    from contextlib import nullcontext
+
     from ..checkpoint import written_workers
     from ..simulation import Simulation
 
@@ -115,16 +118,17 @@ def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress:
     # team to the idle cores, whose count may have changed since (a team of another
     # size sums the pair loads in another order: not bit for bit the same)
     workers = written_workers(out) if resume and not case.execution.workers else 0
-    with drawer_for(case, second_drawing_process) as drawer:
+    with drawer_for(case) if draw else nullcontext() as drawer:
         out = Simulation(case, arch=arch, threads=threads, workers=workers).run(out, progress=progress,
                                                                                resume=resume)
-        drawer.draw(out)
+        if drawer is not None:
+            drawer.draw(out)
     return out
 
 
-def drawer_for(case, second_process: bool = True):
+def drawer_for(case, second_process: bool = True, messages=None):
     """The Drawer of a case's default renders (output.renders, with the series) and
-    plots (output.plots)."""
+    plots (output.plots); ``messages``: where its warnings go (default stderr)."""
     from ..render.drawing import Drawer
 
-    return Drawer(case.output.renders and case.output.vtk, case.output.plots, second_process)
+    return Drawer(case.output.renders and case.output.vtk, case.output.plots, second_process, messages=messages)

@@ -14,7 +14,8 @@ the run leaves idle.  Where it still has not when this process has drawn its own
 share, and does not within about what the imports would cost here (IMPORTS_WAIT_S),
 the cores are busy with other work, beside which a process at nice 19 draws slowly:
 this process stops it and draws that share too.  (A batch whose runs fill the cores
-does not start it at all: batch/task.py, ``--draw-in-one-process``.)
+does not start it at all: its worker draws each run in one process, batch/task.py,
+``draw_in_worker``.)
 """
 from __future__ import annotations
 
@@ -56,17 +57,18 @@ def _plot_run(out: str, charts: tuple[str, ...]) -> None:
     plot_run(Path(out), charts)
 
 
-def _draw_share(share: tuple, out: str) -> None:
-    """Draw one process's share: its (job, arguments) in order, each failure a warning."""
+def _draw_share(share: tuple, out: str, messages=None) -> None:
+    """Draw one process's share: its (job, arguments) in order, each failure a warning
+    (on ``messages``, default stderr)."""
     for job, arguments in share:
         try:
             job(out, *arguments)
         except Exception as exc:  # drawing must not lose a finished run
-            _warn(job.__name__.strip("_"), exc)
+            _warn(job.__name__.strip("_"), exc, messages)
 
 
-def _warn(name: str, exc: BaseException) -> None:
-    print(f"taichi-dem: warning: {name} failed: {exc}", file=sys.stderr)
+def _warn(name: str, exc: BaseException, messages=None) -> None:
+    print(f"taichi-dem: warning: {name} failed: {exc}", file=messages or sys.stderr, flush=True)
 
 
 class Drawer:
@@ -76,9 +78,12 @@ class Drawer:
     second process draws the renders and the diagnostics chart, this one the
     indices and bed charts (timed in docs/visualisation.md)."""
 
-    def __init__(self, renders: bool, plots: bool, second_process: bool = True, prepare=_import_drawing):
+    def __init__(self, renders: bool, plots: bool, second_process: bool = True, prepare=_import_drawing,
+                 messages=None):
         """``prepare``: what the second process runs first (its imports; a test may
-        give another picklable callable)."""
+        give another picklable callable); ``messages``: the stream this process
+        writes its warnings to (default stderr)."""
+        self.messages = messages
         there = ([(_render_defaults, ())] if renders else []) + ([(_plot_run, (("diagnostics",),))] if plots else [])
         here = [(_plot_run, (("indices", "bed"),))] if plots else []
         self.shares = [tuple(there), tuple(here)]
@@ -89,7 +94,7 @@ class Drawer:
                 self.pool = concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
                 self.imported = self.pool.submit(prepare)
             except (OSError, RuntimeError) as exc:
-                _warn("starting the drawing process", exc)
+                _warn("starting the drawing process", exc, messages)
                 self.pool = None
         self.drew_on = None  # after draw: how many processes drew (1 or 2)
 
@@ -100,22 +105,22 @@ class Drawer:
         dies, both here."""
         there, here = self.shares
         remote = self._hand_over(there, out)
-        _draw_share(here, str(out))
+        _draw_share(here, str(out), self.messages)
         if remote is None and self.pool is not None:
             concurrent.futures.wait([self.imported], timeout=IMPORTS_WAIT_S)
             remote = self._hand_over(there, out)
         if remote is None:
             self._stop()  # the cores are busy with other work: this process draws faster
-            _draw_share(there, str(out))
+            _draw_share(there, str(out), self.messages)
         self.drew_on = 1 if remote is None else 2
         if remote is not None:
             try:
                 remote.result()
             except concurrent.futures.process.BrokenProcessPool:
                 self.drew_on = 1
-                _draw_share(there, str(out))
+                _draw_share(there, str(out), self.messages)
             except Exception as exc:
-                _warn("drawing", exc)
+                _warn("drawing", exc, self.messages)
 
     def _hand_over(self, share: tuple, out: Path):
         """The future of ``share`` drawn by the second process, or None where it has

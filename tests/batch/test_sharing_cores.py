@@ -1,6 +1,7 @@
 """How a batch shares its host's cores with its runs: a run draws on a second process
-(render/drawing.py) only where the workers leave a core idle, the choice reaches each
-run's process, and the LocalCluster's own periodic work is kept small."""
+(render/drawing.py) only where the workers leave a core idle, and otherwise leaves its
+drawing to its worker; the choice reaches each run's process, and the LocalCluster's
+own periodic work is kept small."""
 import os
 from pathlib import Path
 
@@ -26,13 +27,13 @@ def test_a_second_drawing_process_only_where_the_workers_leave_a_core_idle(monke
     monkeypatch.setattr(executor, "machine_cores", lambda: 2)
     assert options.leaves_cores_idle(runs) is idle
     request = executor._request(BatchRun("a/seed1", CASE, (), tmp_path / "a"), tmp_path, options,
-                                options.leaves_cores_idle(runs))
-    assert request["second_drawing_process"] is idle
-    assert ("--draw-in-one-process" in task.child_command(request, tmp_path / "staged")) is not idle
+                                not options.leaves_cores_idle(runs))
+    assert request["draw_in_worker"] is not idle
+    assert ("--no-drawing" in task.child_command(request, tmp_path / "staged")) is not idle
 
 
-@pytest.mark.parametrize("flag, second", [([], True), (["--draw-in-one-process"], False)])
-def test_the_run_process_passes_the_choice_to_its_drawer(monkeypatch, tmp_path, flag, second):
+@pytest.mark.parametrize("flag, draws", [([], True), (["--no-drawing"], False)])
+def test_the_run_process_draws_unless_its_worker_will(monkeypatch, tmp_path, flag, draws):
     import taichi_dem.commands.run as run_command
 
     seen = {}
@@ -45,7 +46,7 @@ def test_the_run_process_passes_the_choice_to_its_drawer(monkeypatch, tmp_path, 
     monkeypatch.setattr(task, "_die_with_parent", lambda pid: None)
     argv = ["--case", str(CASE), "--out", str(tmp_path / "run"), "--parent-pid", str(os.getppid())] + flag
     assert task.main(argv) == 0
-    assert seen["second_drawing_process"] is second
+    assert seen["draw"] is draws
 
 
 def test_the_local_cluster_runs_without_the_periodic_work_a_batch_does_not_need():
