@@ -5,6 +5,11 @@ Legends go outside the axes (:func:`legend_outside`, :func:`legend_below`), so t
 cannot cover a curve whatever the data; the tests measure every legend of every
 chart against its plotted points, bars and bands (tests/render/test_figures.py), so
 a run does not spend a third drawing of each figure on it.
+
+Every PNG the package writes (these charts and the renders, snapshots.py) is
+compressed at zlib level 1 (:data:`PNG_OPTIONS`), which encodes faster than Pillow's
+default level 6 for somewhat larger files (docs/visualisation.md, "What the pictures
+cost", benchmarks/draw_cost.py).
 """
 from __future__ import annotations
 
@@ -12,6 +17,7 @@ from pathlib import Path
 
 FIGURE_DPI = 200
 VECTOR_SUFFIX = ".pdf"
+PNG_OPTIONS = {"compress_level": 1}  # Pillow's PNG writer
 
 
 def pyplot():
@@ -55,7 +61,7 @@ def save_figure(fig, png_path) -> Path:
         write_file(path, encoded.getvalue())
 
     try:
-        write(png_path, dpi=FIGURE_DPI)
+        write(png_path, dpi=FIGURE_DPI, pil_kwargs=dict(PNG_OPTIONS))
         fig.set_layout_engine("none")  # the vector copy keeps the PNG's layout
         write(png_path.with_suffix(VECTOR_SUFFIX))
     finally:

@@ -468,11 +468,12 @@ def save_png(pixels: np.ndarray, path: str | Path) -> Path:
     import io
 
     from ..io.atomic import write_file
+    from .figure_files import PNG_OPTIONS
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     encoded = io.BytesIO()
-    Image.fromarray(pixels).save(encoded, format="PNG")
+    Image.fromarray(pixels).save(encoded, format="PNG", **PNG_OPTIONS)
     write_file(path, encoded.getvalue())  # whole or not at all: a full disk leaves no cut image
     return path
 
