@@ -284,10 +284,12 @@ class _Followed:
 
 
 def execute(runs: list[BatchRun], out, options: ClusterOptions | None = None, echo=print,
-            overwrite: bool = False, invocation: dict | None = None) -> list[Outcome]:
+            overwrite: bool = False, invocation: dict | None = None, on_outcome=None) -> list[Outcome]:
     """Do every incomplete run of ``runs`` on Dask (module docstring); returns one
     :class:`Outcome` per run, in the order given.  ``invocation``: extra fields of this
-    call's record in ``timings.json`` (e.g. the study's groups)."""
+    call's record in ``timings.json`` (e.g. the study's groups); ``on_outcome``: called
+    with each run's Outcome as soon as it is known (a skipped run's once the plan is
+    made, the others' as they end), while the other runs go on."""
     options = options or ClusterOptions()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -297,6 +299,9 @@ def execute(runs: list[BatchRun], out, options: ClusterOptions | None = None, ec
         timings = read_timings(out)
         outcomes = {r.key: Outcome(r, "skipped", timings["runs"].get(r.key, {}).get("wall_s", math.nan))
                     for r in skipped}
+        if on_outcome is not None:
+            for outcome in outcomes.values():
+                on_outcome(outcome)
         started = time.perf_counter()
         loads: list[float] = []
         workers_count = 0
@@ -311,6 +316,8 @@ def execute(runs: list[BatchRun], out, options: ClusterOptions | None = None, ec
                         if outcome.state == "complete":
                             timings["runs"][outcome.run.key] = _run_record(outcome, result)
                             write_timings(out, timings)
+                    if on_outcome is not None:
+                        on_outcome(outcome)
         clear_staging(out)
         executed = [o for o in outcomes.values() if o.state != "skipped"]
         timings["invocations"].append({

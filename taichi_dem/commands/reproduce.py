@@ -6,7 +6,8 @@
 Runs every case of the chosen groups (default all) at seeds 1..N (default 3), each in
 ``OUT/<case>/seed<K>/``, as Dask tasks (a LocalCluster of J single-threaded workers,
 or a running scheduler), skipping runs already complete and rerunning incomplete ones
-from their start; then writes the figures of each group to ``OUT/figures/<group>/``;
+from their start; writes the figures of each group to ``OUT/figures/<group>/`` as soon
+as all of its runs have ended (:class:`GroupFigures`);
 with ``--report`` also copies them to ``renders/study/``, renders the bed gallery
 into ``renders/`` and regenerates ``REPRODUCTION.md``.  See docs/study.md.
 """
@@ -82,19 +83,11 @@ def reproduce_command(args: argparse.Namespace) -> int:
     where = f"on the scheduler {args.scheduler}" if args.scheduler else f"{args.jobs or 'one per core'} at a time"
     print(f"reproduce: {len(all_jobs)} runs ({args.seeds} seeds per case) in {len(groups)} groups "
           f"({', '.join(groups)}), {where}, into {out}" + (" [quick]" if quick else ""), flush=True)
-    outcomes = run_jobs(all_jobs, out, options, echo=lambda m: print(m, flush=True), overwrite=args.overwrite)
+    drawn = GroupFigures(groups, by_group, jobs, out)
+    outcomes = run_jobs(all_jobs, out, options, echo=lambda m: print(m, flush=True), overwrite=args.overwrite,
+                        on_ended=drawn.run_ended)
     failed = [o for o in outcomes if o.state == "failed"]
-
-    from ..study.figures import group_figures
-    from ..study.results import load_group
-
-    results, figures = [], {}
-    for g in groups:
-        result = load_group(g, by_group[g], jobs[g])
-        results.append(result)
-        figures[g] = group_figures(result, out / "figures" / g)
-        for p in figures[g]:
-            print(f"figure {p}")
+    results, figures = drawn.finish()
     if args.report:
         from ..study.report import copy_figures, write_report
 
@@ -113,6 +106,49 @@ def reproduce_command(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+class GroupFigures:
+    """Each group's figures (``OUT/figures/<group>/``), drawn as soon as every run of
+    the group has ended, while the other groups' runs go on, so that the end of the
+    call waits only for the groups whose runs end last.  A group whose drawing fails
+    then is drawn again by :meth:`finish`, where a failure stops the call as it would
+    after the runs: an error in a figure never stops the runs."""
+
+    def __init__(self, groups: list[str], by_group: dict, jobs: dict, out: Path):
+        self.groups, self.by_group, self.jobs, self.out = groups, by_group, jobs, out
+        self.waiting = {g: {j.key for j in jobs[g]} for g in groups}
+        self.drawn: dict[str, tuple] = {}  # group -> (its GroupResult, its figure paths)
+        self.failed: set[str] = set()  # groups left to finish()
+
+    def run_ended(self, key: str) -> None:
+        for g, keys in self.waiting.items():
+            keys.discard(key)
+            if not keys and g not in self.drawn and g not in self.failed:
+                try:
+                    self._draw(g)
+                except Exception as exc:  # noqa: BLE001 - drawn again, and reported, after the runs
+                    self.failed.add(g)
+                    print(f"reproduce: the {g} figures failed ({exc}); drawing them again after the runs",
+                          file=sys.stderr, flush=True)
+
+    def finish(self) -> tuple[list, dict]:
+        """Draw the groups not drawn yet; returns the groups' results (in order) and
+        their figure paths by group."""
+        for g in self.groups:
+            if g not in self.drawn:
+                self._draw(g)
+        return [self.drawn[g][0] for g in self.groups], {g: self.drawn[g][1] for g in self.groups}
+
+    def _draw(self, g: str) -> None:
+        from ..study.figures import group_figures
+        from ..study.results import load_group
+
+        result = load_group(g, self.by_group[g], self.jobs[g])
+        paths = group_figures(result, self.out / "figures" / g)
+        for p in paths:
+            print(f"figure {p}", flush=True)
+        self.drawn[g] = (result, paths)
 
 
 def _command_args(args) -> list[str]:

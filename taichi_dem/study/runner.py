@@ -102,9 +102,11 @@ class RunOutcome:
 
 
 def run_jobs(jobs: list[RunJob], out: Path, options: ClusterOptions | None = None, echo=print,
-             overwrite: bool = False) -> list[RunOutcome]:
-    """Run every incomplete job on Dask; returns one outcome per job, in order."""
+             overwrite: bool = False, on_ended=None) -> list[RunOutcome]:
+    """Run every incomplete job on Dask; returns one outcome per job, in order.
+    ``on_ended``: called with each job's key once its run is skipped or has ended."""
     groups = sorted({j.spec.group for j in jobs})
     outcomes = execute([j.batch_run() for j in jobs], out, options, echo=echo, overwrite=overwrite,
-                       invocation={"command": "reproduce", "groups": groups})
+                       invocation={"command": "reproduce", "groups": groups},
+                       on_outcome=None if on_ended is None else (lambda outcome: on_ended(outcome.run.key)))
     return [RunOutcome(job, o.state, o.wall_s, o.log, o.message) for job, o in zip(jobs, outcomes)]
