@@ -24,9 +24,10 @@ once), so the rerun Dask schedules elsewhere is the only one writing.
 
 The run is written into a fresh staging folder ``OUT/.staging/<name>.<token>/run``
 beside an ``attempt.json`` (worker, host, process ids), and moved into its run folder
-with one ``rename`` when the child exits (and the worker has drawn it): a run folder is either absent or holds one
-attempt's whole output, and a complete run folder found there at that moment is never
-replaced.  A child killed or stopped by a signal raises :class:`RunInterrupted`, so
+with one ``rename`` when the child exits (and the worker has drawn it; a drawing that
+fails is a warning in the run's log, the run complete): a run folder is either absent
+or holds one attempt's whole output, and a complete run folder found there at that
+moment is never replaced.  A child killed or stopped by a signal raises :class:`RunInterrupted`, so
 Dask's ``retries`` run it again; a child that fails on its own (a case error, an
 unstable bed) is a failed run, reported and not retried: it would fail the same way.
 
@@ -255,7 +256,10 @@ def run_task(request: dict) -> dict:
     if rc == 0 and folder_status(staged, expected) == COMPLETE:
         if request.get("draw_in_worker"):
             with open(log_path, "a") as log:
-                draw_in_worker(request, staged, log)
+                try:
+                    draw_in_worker(request, staged, log)
+                except Exception as exc:  # the run is complete: its pictures must not lose it
+                    print(f"taichi-dem: warning: drawing in the worker failed: {exc}", file=log, flush=True)
             result["wall_s"] = time.perf_counter() - started
         result.update(_move_into_place(staged, folder, expected))
         if resumed and not result.get("message"):

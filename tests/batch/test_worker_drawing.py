@@ -86,3 +86,21 @@ def test_a_picture_that_fails_in_the_worker_is_a_warning_in_the_runs_log(runs, t
     task.draw_in_worker(request(out, "worker", True), folder, log)
     assert "taichi-dem: warning: plot_run failed: no charts today" in log.getvalue()
     assert pictures(folder) == {name for name in PICTURES if name.startswith("images/")}
+
+
+def test_a_drawing_that_fails_in_the_worker_still_moves_the_run_into_place(tmp_path, monkeypatch):
+    """Not only a picture: the whole drawing failing (here its Drawer) leaves the run
+    complete and in place, without pictures, the failure a warning in its log; the
+    task does not fail (Dask would run the whole run again)."""
+    import taichi_dem.commands.run as run_command
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("no drawing today")
+
+    monkeypatch.setattr(run_command, "drawer_for", broken)
+    result = task.run_task(request(tmp_path, "broken", True))
+    assert result["state"] == "complete", result
+    assert (tmp_path / "broken" / "run.json").is_file()
+    assert pictures(tmp_path / "broken") == set()
+    log = (tmp_path / "logs" / "broken.log").read_text()
+    assert "taichi-dem: warning: drawing in the worker failed: no drawing today" in log
