@@ -88,28 +88,40 @@ def idle_cores(window: float = 0.1) -> int:
     """Of the cores this process may use, how many the system left idle (or to niced
     programs) over ``window`` s (Linux /proc/stat; elsewhere all of them), measured once per
     process: a team of workers spins at its barriers, so it takes only the cores no
-    other program is busy on (engine.team_size)."""
+    other program is busy on (engine.team_size).  Time the hypervisor gave to other
+    machines (steal) is left out: it is no program on these cores, and a smaller team
+    would not get it back.  A count short of all the cores is measured again over three
+    times the window and the larger count kept, so that a blip (a process ending as
+    this one starts) does not halve a team, while a program that keeps a core busy
+    shows in both."""
     if "cores" not in _idle:
-        import time
-
         cores = usable_cores()
-
-        def ticks():
-            with open("/proc/stat") as f:
-                fields = [int(v) for v in f.readline().split()[1:]]
-            # idle, iowait and niced time (a team at nice 0 takes a core from a niced
-            # program, such as this run's own drawing process), of all
-            return fields[1] + fields[3] + fields[4], sum(fields)
-
         try:
-            idle0, total0 = ticks()
-            time.sleep(window)
-            idle1, total1 = ticks()
-            share = (idle1 - idle0) / max(total1 - total0, 1)  # of all the machine's cores
-            _idle["cores"] = max(1, min(cores, round(share * (os.cpu_count() or cores))))
+            count = _idle_over(window, cores)
+            if count < cores:
+                count = max(count, _idle_over(3 * window, cores))
+            _idle["cores"] = count
         except (OSError, ValueError, IndexError):
             _idle["cores"] = cores
     return _idle["cores"]
+
+
+def _idle_over(window: float, cores: int) -> int:
+    """The idle cores of :func:`idle_cores` over one ``window``."""
+    import time
+
+    def ticks():
+        with open("/proc/stat") as f:
+            user, nice, system, idle, iowait, irq, softirq = (int(v) for v in f.readline().split()[1:8])
+        # idle, iowait and niced time (a team at nice 0 takes a core from a niced
+        # program, such as this run's own drawing process), of all but steal
+        return nice + idle + iowait, user + nice + system + idle + iowait + irq + softirq
+
+    idle0, total0 = ticks()
+    time.sleep(window)
+    idle1, total1 = ticks()
+    share = (idle1 - idle0) / max(total1 - total0, 1)  # of all the machine's cores
+    return max(1, min(cores, round(share * (os.cpu_count() or cores))))
 
 
 def _thread_count(text: str) -> int:

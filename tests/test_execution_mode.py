@@ -84,6 +84,37 @@ def test_idle_cores_counts_the_cores_no_other_program_keeps_busy():
     assert loaded <= quiet - 1  # the spinning program took a core
 
 
+def test_idle_cores_measures_a_shortfall_again_and_leaves_out_steal(monkeypatch):
+    """A count short of all the cores is measured again over a longer window, the
+    larger kept (a blip does not halve a team; a busy core shows in both); the
+    hypervisor's steal counts neither as busy nor as idle."""
+    import io
+
+    import taichi_dem.arguments as arguments
+
+    monkeypatch.setattr(arguments, "usable_cores", lambda: 2)
+    monkeypatch.setattr(arguments.os, "cpu_count", lambda: 2)
+    for first, second, kept in [(1, 2, 2), (1, 1, 1), (2, None, 2)]:
+        windows = []
+        counts = iter([first, second])
+
+        def measured(window, cores):
+            windows.append(window)
+            return next(counts)
+
+        monkeypatch.setattr(arguments, "_idle_over", measured)
+        arguments._idle.clear()
+        assert arguments.idle_cores(0.1) == kept
+        assert windows == ([0.1] if second is None else [0.1, pytest.approx(0.3)])
+    monkeypatch.undo()
+    monkeypatch.setattr(arguments.os, "cpu_count", lambda: 2)
+    # over the window: 14 ticks idle, 2 user, 4 steal (of 20): all of the non-stolen time idle but 2 ticks
+    lines = iter(["cpu  100 0 50 1000 0 0 0 10 0 0\n", "cpu  102 0 50 1014 0 0 0 14 0 0\n"])
+    monkeypatch.setattr(arguments, "open", lambda *a, **k: io.StringIO(next(lines)), raising=False)
+    assert arguments._idle_over(0.0, 2) == 2  # 14 / 16 of two cores; with steal counted busy, 14 / 20 -> 1
+    arguments._idle.clear()
+
+
 def test_fused_launches_of_any_length_give_the_same_numbers():
     # A fused launch runs each step's closing half kick in the next step's first pass;
     # one step per launch never merges a kick, so any difference shows a kick lost,
