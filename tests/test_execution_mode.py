@@ -135,3 +135,40 @@ def test_fused_launches_of_any_length_give_the_same_numbers():
     for other in runs[1:]:
         for key in ("x", "v", "omega", "radius"):
             assert (other[key] == runs[0][key]).all(), key
+
+
+def test_a_run_counts_its_idle_cores_before_its_drawing_process_starts(tmp_path, monkeypatch):
+    """The drawing process starts up at nice 0 before it lowers its priority: counted
+    after it, its start-up could take a core from the team (commands/run.py)."""
+    import taichi_dem.arguments as arguments
+    import taichi_dem.commands.run as run_command
+    import taichi_dem.simulation as simulation
+
+    order = []
+
+    class Drawer:
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            pass
+
+        def draw(self, out):
+            order.append("draw")
+
+    class Simulation:
+        def __init__(self, case, **kwargs):
+            order.append("simulation")
+
+        def run(self, out, **kwargs):
+            return out
+
+    monkeypatch.setattr(arguments, "idle_cores", lambda window=0.1: order.append("idle") or 2)
+    monkeypatch.setattr(run_command, "drawer_for", lambda case, *a, **k: order.append("drawer") or Drawer())
+    monkeypatch.setattr(simulation, "Simulation", Simulation)
+    case = taichi_dem.load_case(generated_case(counts=(60, 10)))
+    run_command.run_case(case, tmp_path / "team")
+    assert order == ["idle", "drawer", "simulation", "draw"]
+    order.clear()
+    run_command.run_case(case, tmp_path / "one", threads=1)  # one thread: no team, nothing to count
+    assert order == ["drawer", "simulation", "draw"]

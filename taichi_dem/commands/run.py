@@ -118,10 +118,12 @@ def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress:
     # team to the idle cores, whose count may have changed since (a team of another
     # size sums the pair loads in another order: not bit for bit the same)
     workers = written_workers(out) if resume and not case.execution.workers else 0
-    if draw and not case.execution.workers:
+    team_from_idle_cores = (not (workers or case.execution.workers) and arch == "cpu"
+                            and (threads is None or threads > 1))
+    if draw and team_from_idle_cores:
         from .. import arguments
 
-        arguments.idle_cores()  # the team's cores, counted before the drawing process starts up beside them
+        arguments.idle_cores()  # counted now, before the drawing process starts up beside the team
     with drawer_for(case) if draw else nullcontext() as drawer:
         out = Simulation(case, arch=arch, threads=threads, workers=workers).run(out, progress=progress,
                                                                                resume=resume)
