@@ -172,3 +172,7 @@ def test_a_run_counts_its_idle_cores_before_its_drawing_process_starts(tmp_path,
     order.clear()
     run_command.run_case(case, tmp_path / "one", threads=1)  # one thread: no team, nothing to count
     assert order == ["drawer", "simulation", "draw"]
+    order.clear()
+    parallel = taichi_dem.load_case(generated_case(counts=(60, 10), execution={"mode": "parallel"}))
+    run_command.run_case(parallel, tmp_path / "parallel", threads=2)  # no team in the parallel step
+    assert order == ["drawer", "simulation", "draw"]

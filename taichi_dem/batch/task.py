@@ -259,7 +259,9 @@ def run_task(request: dict) -> dict:
                 try:
                     draw_in_worker(request, staged, log)
                 except Exception as exc:  # the run is complete: its pictures must not lose it
-                    print(f"taichi-dem: warning: drawing in the worker failed: {exc}", file=log, flush=True)
+                    failure = f"drawing in the worker failed: {type(exc).__name__}: {exc}"
+                    print(f"taichi-dem: warning: {failure}", file=log, flush=True)
+                    result["message"] = f"complete; {failure} (pictures missing or partial; see {log_path})"
             result["wall_s"] = time.perf_counter() - started
         result.update(_move_into_place(staged, folder, expected))
         if resumed and not result.get("message"):

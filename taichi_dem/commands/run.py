@@ -118,12 +118,14 @@ def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress:
     # team to the idle cores, whose count may have changed since (a team of another
     # size sums the pair loads in another order: not bit for bit the same)
     workers = written_workers(out) if resume and not case.execution.workers else 0
-    team_from_idle_cores = (not (workers or case.execution.workers) and arch == "cpu"
-                            and (threads is None or threads > 1))
-    if draw and team_from_idle_cores:
-        from .. import arguments
+    if draw:  # the team's idle cores counted now, before the drawing process starts up beside them
+        import os
 
-        arguments.idle_cores()  # counted now, before the drawing process starts up beside the team
+        from ..engine import choose_mode, counts_idle_cores
+
+        pool = threads or os.cpu_count() or 1  # Taichi's default pool: a thread per CPU
+        if counts_idle_cores(case, choose_mode(case, case.particle_count(), arch, pool), arch, pool, workers):
+            arguments.idle_cores()
     with drawer_for(case) if draw else nullcontext() as drawer:
         out = Simulation(case, arch=arch, threads=threads, workers=workers).run(out, progress=progress,
                                                                                resume=resume)

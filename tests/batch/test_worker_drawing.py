@@ -103,4 +103,5 @@ def test_a_drawing_that_fails_in_the_worker_still_moves_the_run_into_place(tmp_p
     assert (tmp_path / "broken" / "run.json").is_file()
     assert pictures(tmp_path / "broken") == set()
     log = (tmp_path / "logs" / "broken.log").read_text()
-    assert "taichi-dem: warning: drawing in the worker failed: no drawing today" in log
+    assert "taichi-dem: warning: drawing in the worker failed: RuntimeError: no drawing today" in log
+    assert "drawing in the worker failed" in result["message"]  # the batch's summary says it too
