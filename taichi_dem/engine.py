@@ -67,15 +67,8 @@ def team_size(case: Case, mode: str, arch: str = "cpu", threads: int = 1, wanted
         return 1
     from . import arguments
 
-    if counts_idle_cores(case, mode, arch, threads, wanted):
-        wanted = arguments.idle_cores()
-    return max(1, min(wanted or case.execution.workers, threads, arguments.usable_cores()))
-
-
-def counts_idle_cores(case: Case, mode: str, arch: str = "cpu", threads: int = 1, wanted: int = 0) -> bool:
-    """Whether team_size leaves the team to the idle cores: a fused CPU step on more
-    than one thread whose team neither ``wanted`` nor execution.workers gives."""
-    return mode == "fused" and arch == "cpu" and threads > 1 and not (wanted or case.execution.workers)
+    wanted = wanted or case.execution.workers or arguments.idle_cores()
+    return max(1, min(wanted, threads, arguments.usable_cores()))
 
 
 def sorting_on(case: Case, count: int) -> bool:

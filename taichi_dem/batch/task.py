@@ -286,9 +286,10 @@ def draw_in_worker(request: dict, staged: Path, log) -> None:
 
     from ..commands.run import drawer_for
     from ..config import load_case
+    from ..render.drawing import render_on_one_thread
 
     case = load_case(request["case_path"], overrides=list(request["overrides"]))
-    os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa's software renderer: the other cores run other runs
+    render_on_one_thread()  # the other cores run other runs
     handler = logging.StreamHandler(log)
     handler.setLevel(logging.WARNING)
     logger = logging.getLogger("taichi_dem")

@@ -107,8 +107,8 @@ def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress:
     soak from the folder's checkpoint), then, unless ``draw`` is false (a batch task
     draws them in its worker: batch/task.py), draw its default renders and plots
     (what ``taichi-dem run`` does after checking its arguments).  The second drawing
-    process starts with the run, so that its imports overlap the soak
-    (render/drawing.py)."""
+    process starts once the simulation is made, so that its imports overlap the
+    preparation and the soak (render/drawing.py)."""
     from contextlib import nullcontext
 
     from ..checkpoint import written_workers
@@ -118,17 +118,11 @@ def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress:
     # team to the idle cores, whose count may have changed since (a team of another
     # size sums the pair loads in another order: not bit for bit the same)
     workers = written_workers(out) if resume and not case.execution.workers else 0
-    if draw:  # the team's idle cores counted now, before the drawing process starts up beside them
-        import os
-
-        from ..engine import choose_mode, counts_idle_cores
-
-        pool = threads or os.cpu_count() or 1  # Taichi's default pool: a thread per CPU
-        if counts_idle_cores(case, choose_mode(case, case.particle_count(), arch, pool), arch, pool, workers):
-            arguments.idle_cores()
+    # made before the drawing process starts: its engine counts the idle cores for its
+    # team (engine.team_size), which the drawing process's start-up would take from
+    simulation = Simulation(case, arch=arch, threads=threads, workers=workers)
     with drawer_for(case) if draw else nullcontext() as drawer:
-        out = Simulation(case, arch=arch, threads=threads, workers=workers).run(out, progress=progress,
-                                                                               resume=resume)
+        out = simulation.run(out, progress=progress, resume=resume)
         if drawer is not None:
             drawer.draw(out)
     return out

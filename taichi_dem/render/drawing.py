@@ -38,11 +38,19 @@ def _import_drawing() -> None:
 
     if hasattr(os, "nice"):
         os.nice(19)
-    os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa's software renderer: one core each
+    render_on_one_thread()
     from . import figure_files, plots, snapshots  # noqa: F401
 
     snapshots._vtk()
     figure_files.pyplot()
+
+
+def render_on_one_thread() -> None:
+    """Mesa's software renderer on one thread in this process (unless set already):
+    a drawing shares the machine with a soak or with other runs."""
+    import os
+
+    os.environ.setdefault("LP_NUM_THREADS", "1")
 
 
 def _render_defaults(out: str) -> None:
