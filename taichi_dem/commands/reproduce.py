@@ -1,7 +1,7 @@
 """``taichi-dem reproduce``: run the study's case groups and draw their figures.
 
     taichi-dem reproduce [--group NAME ...] [--seeds N] [--jobs J | --scheduler ADDRESS] [--quick]
-                         [--out DIR] [--report]
+                         [--precision f32|f64] [--out DIR] [--report]
 
 Runs every case of the chosen groups (default all) at seeds 1..N (default 3), each in
 ``OUT/<case>/seed<K>/``, as Dask tasks (a LocalCluster of J single-threaded workers,
@@ -27,7 +27,7 @@ DEFAULT_SEEDS = 3
 
 
 def register(subparsers) -> None:
-    from ..study.matrix import GROUP_NAMES
+    from ..study.matrix import GROUP_NAMES, PRECISIONS, STUDY_PRECISION
 
     p = subparsers.add_parser(
         "reproduce", help="run the whole study (or a group of it) and draw its figures",
@@ -44,6 +44,9 @@ def register(subparsers) -> None:
     p.add_argument("--quick", action="store_true",
                    help="quick variant: a quarter of the spheres in a quarter of the cross-section (same bed "
                         "height) and 5 s of soaking; default --out runs/study-quick")
+    p.add_argument("--precision", choices=PRECISIONS, default=STUDY_PRECISION,
+                   help=f"floating-point precision of every run (default {STUDY_PRECISION}: as accurate as f64 "
+                        "within the replicate spread, and faster; docs/study.md, \"Precision\")")
     p.add_argument("--out", metavar="DIR", type=arguments.output_folder, help="study folder (default runs/study, or runs/study-quick)")
     p.add_argument("--report", action="store_true",
                    help="also copy the figures to renders/study/, render the gallery into renders/ and "
@@ -73,7 +76,7 @@ def reproduce_command(args: argparse.Namespace) -> int:
     cases_dir = Path(args.cases) if args.cases else default_cases_dir()
     groups = [g for g in GROUP_NAMES if g in (args.group or GROUP_NAMES)]
     by_group = cases_by_group()
-    jobs = {g: make_jobs(by_group[g], args.seeds, out, cases_dir, quick) for g in groups}
+    jobs = {g: make_jobs(by_group[g], args.seeds, out, cases_dir, quick, args.precision) for g in groups}
     all_jobs = distinct_runs([j for g in groups for j in jobs[g]])  # a shared run runs once
     missing = sorted({j.case_path.name for j in all_jobs if not j.case_path.is_file()})
     if missing:
@@ -82,7 +85,8 @@ def reproduce_command(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     where = f"on the scheduler {args.scheduler}" if args.scheduler else f"{args.jobs or 'one per core'} at a time"
     print(f"reproduce: {len(all_jobs)} runs ({args.seeds} seeds per case) in {len(groups)} groups "
-          f"({', '.join(groups)}), {where}, into {out}" + (" [quick]" if quick else ""), flush=True)
+          f"({', '.join(groups)}), {where}, in {args.precision}, into {out}" + (" [quick]" if quick else ""),
+          flush=True)
     drawn = GroupFigures(groups, by_group, jobs, out)
     outcomes = run_jobs(all_jobs, out, options, echo=lambda m: print(m, flush=True), overwrite=args.overwrite,
                         on_ended=drawn.run_ended)
@@ -152,6 +156,8 @@ class GroupFigures:
 
 
 def _command_args(args) -> list[str]:
+    from ..study.matrix import STUDY_PRECISION
+
     out = []
     for g in args.group or []:
         out += ["--group", g]
@@ -163,6 +169,8 @@ def _command_args(args) -> list[str]:
         out += ["--scheduler", args.scheduler]
     if args.quick:
         out.append("--quick")
+    if args.precision != STUDY_PRECISION:
+        out += ["--precision", args.precision]
     if args.out:
         out += ["--out", str(args.out)]
     if args.report:

@@ -10,7 +10,9 @@ explain.
 """
 from __future__ import annotations
 
+import collections
 import datetime
+import json
 import math
 import os
 import platform
@@ -461,6 +463,23 @@ def run_time_table(results: list[GroupResult], timings: dict) -> list[str]:
             "|---|---|---|---|---|---|---|", *rows, ""]
 
 
+def run_precisions(results: list[GroupResult]) -> str:
+    """The runs' floating-point precision, from their run.json: "f32", "f64", or each
+    with its count ("2 runs in f32, 1 run in f64") where they differ."""
+    found = collections.Counter()
+    for result in results:
+        for case in result.cases:
+            for folder in case.folders:
+                try:
+                    found[json.loads((Path(folder) / "run.json").read_text())["engine"]["precision"]] += 1
+                except (OSError, ValueError, KeyError, TypeError):
+                    found["not recorded"] += 1
+    if len(found) == 1:
+        (name,) = found
+        return "precision not recorded" if name == "not recorded" else name
+    return ", ".join(f"{n} run{'' if n == 1 else 's'} in {name}" for name, n in sorted(found.items()))
+
+
 def write_report(path: Path, results: list[GroupResult], figures: dict[str, list[Path]], timings: dict,
                  command: str, quick: bool, seeds: int, root: Path) -> Path:
     machine = machine_description()
@@ -478,7 +497,8 @@ def write_report(path: Path, results: list[GroupResult], figures: dict[str, list
         "[docs/study.md](docs/study.md).",
         "",
         f"**Machine**: {machine['nproc']} CPU cores ({machine['cpu']}), {machine['system']}, Python "
-        f"{machine['python']}, Taichi {machine['taichi']}; every run on one thread (CPU arch, fused mode).",
+        f"{machine['python']}, Taichi {machine['taichi']}; every run on one thread (CPU arch, fused mode, "
+        f"{run_precisions(results)}).",
         "",
     ]
     invocations = [i for i in timings.get("invocations", []) if i.get("runs_executed")]

@@ -9,6 +9,12 @@ settings stops the call unless ``overwrite``; a run stopped mid-soak is continue
 its checkpoint; any other folder is deleted and its run restarts from the beginning.  Runs start longest
 first (spheres x steps); each is a fresh process on one thread inside a Dask worker,
 and wall times go to ``OUT/timings.json`` (:mod:`taichi_dem.batch.timings`).
+
+Every run of the study is in the precision ``matrix.STUDY_PRECISION`` (``reproduce
+--precision`` chooses another), given to each run as the override
+``execution.precision``, so that its run folder's ``case.toml`` records it; the case
+files themselves leave precision to the engine's default (f64), which ``taichi-dem
+run`` keeps.
 """
 from __future__ import annotations
 
@@ -18,7 +24,7 @@ from pathlib import Path
 from ..batch.executor import ClusterOptions, execute
 from ..batch.runs import BatchRun
 from ..batch.timings import TIMINGS_NAME, read_timings  # noqa: F401 - the study's timings file
-from .matrix import CaseSpec
+from .matrix import PRECISIONS, STUDY_PRECISION, CaseSpec
 
 
 def default_cases_dir() -> Path:
@@ -69,14 +75,18 @@ class RunJob:
         return self.batch_run().cost_estimate()
 
 
-def make_jobs(specs: list[CaseSpec], seeds: int, out: Path, cases_dir: Path, quick=None) -> list[RunJob]:
+def make_jobs(specs: list[CaseSpec], seeds: int, out: Path, cases_dir: Path, quick=None,
+              precision: str = STUDY_PRECISION) -> list[RunJob]:
+    """The jobs of ``specs`` at seeds 1..``seeds``, each run in ``precision``."""
     from .matrix import case_named
 
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision {precision!r}: one of {', '.join(PRECISIONS)}")
     jobs = []
     for spec in specs:
         ran = case_named(spec.same_run_as) if spec.same_run_as else spec
         case_path = cases_dir / ran.file_name
-        overrides = tuple(quick.overrides(ran)) if quick else ()
+        overrides = (*(quick.overrides(ran) if quick else ()), f"execution.precision={precision}")
         for seed in range(1, seeds + 1):
             jobs.append(RunJob(spec, seed, case_path, out / ran.name / f"seed{seed}", overrides))
     return jobs

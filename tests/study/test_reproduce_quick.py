@@ -34,7 +34,8 @@ def test_reproduce_runs_draws_reports_then_skips_and_reruns(study, capsys):
     assert code == 0, out
     runs = {(c, k): study / "study" / c / f"seed{k}" for c in RUNS for k in SEEDS}
     for (c, k), folder in runs.items():
-        assert json.loads((folder / "run.json").read_text())["status"] == "complete"
+        meta = json.loads((folder / "run.json").read_text())
+        assert meta["status"] == "complete" and meta["engine"]["precision"] == "f32"  # the study's precision
         assert f"done {c}/seed{k}" in out
     assert f"progress: {len(runs)} done, 0 running, 0 failed, 0 waiting (of {len(runs)})" in out
     figures = study / "study" / "figures" / GROUP
@@ -44,6 +45,7 @@ def test_reproduce_runs_draws_reports_then_skips_and_reruns(study, capsys):
         assert 1000 < copied.stat().st_size < 200_000
     report = (study / "REPRODUCTION.md").read_text()
     assert "QUICK RUN" in report and "Swelling kinetics" in report
+    assert "(CPU arch, fused mode, f32)" in report
     assert f"renders/study/{GROUP}_vbar_p.png" in report
     assert re.search(r"\| `kinetics_k0.001` vs `kinetics_k0.003` \| [0-9.e-]+ \|", report), report
     assert re.search(r"\| `kinetics_k0.001` \| 2 \| [0-9.e-]+ ± ", report), report  # mean ± std over seeds
