@@ -377,10 +377,13 @@ sits on 0-2 of them per sweep (fronts below the significance bound are ordered b
 chaos; the default's cost is the median of its five replicate runs). f64 stays the
 default nonetheless: f32's accuracy depends on the domain (an impact 30 m from the
 origin rebounds 3-11 % off f64; docs/stability.md), so it is refused where positions
-resolve worse than 2.5e-4 of the smallest radius; the gain at the study's bed size is
-inside this machine's drift; and the exact cross-check with LIGGGHTS (double precision)
-and the study's reproduction are f64 runs. For large beds, where f32 gains 28-33 %, set
-it per case. The 0.2 T_R dry step is the cheapest fixed f64 step the bed cannot tell
+resolve worse than 2.5e-4 of the smallest radius; and the exact cross-check with
+LIGGGHTS (double precision) is an f64 run. For large beds, where f32 gains 28-33 %, set
+it per case. The study's runs are f32 (`taichi-dem reproduce --precision`, default f32):
+over all 20 of its runs, f32 moved the final indices and bed heights about as much as a
+change of seed does (0.60-1.19 of what two seeds differ by), and the soaking loops took
+15 % less time on a Zen 4 core (docs/study.md, "Precision").
+The 0.2 T_R dry step is the cheapest fixed f64 step the bed cannot tell
 from the reference in all three sweeps, keeps a 2.5x margin to the step at which this
 bed blows up, and is the step of the study's LIGGGHTS runs, so with
 `time.follow_rayleigh = false` the two compare step for step."""

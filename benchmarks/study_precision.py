@@ -32,29 +32,34 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "study_precision.json"
 SPREAD = ROOT / "REPRODUCTION.md"
-# number -> (its key in study.results' summary, its column in REPRODUCTION.md's case tables)
-NUMBERS = {"S": ("S_end", 3), "M1": ("M1_end", 6), "M2": ("M2_end", 9), "vbar_p": ("vbar_p_mean", 11)}
+# number -> (its key in study.results' summary, its column's header in REPRODUCTION.md's case tables)
+NUMBERS = {"S": ("S_end", "S_end"), "M1": ("M1_end", "M1_end"), "M2": ("M2_end", "M2_end"),
+           "vbar_p": ("vbar_p_mean", "mean vbar_p (2nd half)")}
 
 
 def replicate_spread(report: Path) -> dict[str, dict[str, float]]:
-    """Per case, the standard deviation over seeds of each number (REPRODUCTION.md's
-    'mean ± std' cells)."""
-    out = {}
+    """Per case, the standard deviation over seeds of each number (the 'mean ± std'
+    cells of REPRODUCTION.md's case tables, found by their headers)."""
+    out, columns = {}, None
     for line in report.read_text().splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        match = re.fullmatch(r"`([^`]+)`", cells[0]) if cells else None
-        if not match or len(cells) < 12 or not cells[1].isdigit() or int(cells[1]) < 2:
+        cells = [c.strip() for c in line.strip().strip("|").split("|")] if line.startswith("|") else []
+        if cells[:2] == ["case", "seeds"]:
+            columns = {header: k for k, header in enumerate(cells)}
+            continue
+        match = re.fullmatch(r"`([^`]+)`", cells[0]) if cells and columns else None
+        if not match or len(cells) != len(columns) or not cells[1].isdigit() or int(cells[1]) < 2:
             continue
         spread = {}
-        for name, (_key, column) in NUMBERS.items():
-            parts = cells[column].split("±")
+        for name, (_key, header) in NUMBERS.items():
+            parts = cells[columns[header]].split("±")
             spread[name] = float(parts[1]) if len(parts) == 2 else math.nan
         out[match.group(1)] = spread
     return out
 
 
-def study_numbers(folder: Path, seed: int) -> dict[str, dict[str, float]]:
-    """Per run of the study folder at ``seed``: the numbers compared, and the bed height."""
+def study_numbers(folder: Path, seed: int, precision: str) -> dict[str, dict[str, float]]:
+    """Per complete run of the study folder at ``seed``: the numbers compared, and the
+    bed height at the end.  A run of another precision stops the comparison."""
     from taichi_dem.analysis.commands import summarise_run
     from taichi_dem.io.run_folder import read_csv
     from taichi_dem.study.matrix import study_cases
@@ -62,44 +67,70 @@ def study_numbers(folder: Path, seed: int) -> dict[str, dict[str, float]]:
     out = {}
     for spec in study_cases():
         run = folder / spec.run_name / f"seed{seed}"
-        if spec.same_run_as or not (run / "indices.csv").is_file():
+        if spec.same_run_as or not (run / "run.json").is_file():
             continue
+        meta = json.loads((run / "run.json").read_text())
+        if meta.get("status") != "complete":
+            continue
+        if meta["engine"]["precision"] != precision:
+            raise SystemExit(f"{run} is an {meta['engine']['precision']} run, not {precision}")
         values = summarise_run(str(run)).values
-        numbers = {name: float(values[key]) for name, (key, _c) in NUMBERS.items()}
+        numbers = {name: float(values[key]) for name, (key, _header) in NUMBERS.items()}
         numbers["bed_height"] = float(read_csv(run / "indices.csv")["bed_height"][-1])
         out[spec.run_name] = numbers
     return out
 
 
-def compare(f64: Path, f32: Path, seeds: int, spread: dict) -> dict:
-    rows, pooled = [], {name: {"diff": [], "sd": []} for name in [*NUMBERS, "bed_height"]}
+def rms(values: list[float]) -> float:
+    return math.sqrt(sum(v * v for v in values) / len(values)) if values else math.nan
+
+
+def mean(values: list[float]) -> float:
+    return sum(values) / len(values) if values else math.nan
+
+
+def compare(f64_folder: Path, f32_folder: Path, seeds: int, spread: dict) -> dict:
+    """Per run and pooled: f32 - f64 of each number, against its replicate sd."""
+    rows = []
+    pooled = {name: {"differences": [], "deviations": []} for name in NUMBERS}
+    relative_heights = []
     for seed in range(1, seeds + 1):
-        a, b = study_numbers(f64, seed), study_numbers(f32, seed)
-        for case in sorted(set(a) & set(b)):
+        f64_runs, f32_runs = study_numbers(f64_folder, seed, "f64"), study_numbers(f32_folder, seed, "f32")
+        for case in sorted(set(f64_runs) & set(f32_runs)):
+            low, high = f64_runs[case], f32_runs[case]
             row = {"case": case, "seed": seed}
             for name in NUMBERS:
-                diff = b[case][name] - a[case][name]
-                sd = spread.get(case, {}).get(name, math.nan)
-                row[name] = {"f64": a[case][name], "f32": b[case][name], "diff": diff, "sd": sd}
-                if math.isfinite(sd):
-                    pooled[name]["diff"].append(diff)
-                    pooled[name]["sd"].append(sd)
-            rel = b[case]["bed_height"] / a[case]["bed_height"] - 1.0
-            row["bed_height"] = {"f64": a[case]["bed_height"], "f32": b[case]["bed_height"], "relative": rel}
-            pooled["bed_height"]["diff"].append(rel)
+                difference = high[name] - low[name]
+                deviation = spread.get(case, {}).get(name, math.nan)
+                row[name] = {"f64": low[name], "f32": high[name], "diff": difference, "sd": deviation}
+                if math.isfinite(difference) and math.isfinite(deviation):
+                    pooled[name]["differences"].append(difference)
+                    pooled[name]["deviations"].append(deviation)
+            relative = high["bed_height"] / low["bed_height"] - 1.0 if low["bed_height"] > 0 else math.nan
+            row["bed_height"] = {"f64": low["bed_height"], "f32": high["bed_height"], "relative": relative}
+            if math.isfinite(relative):
+                relative_heights.append(relative)
             rows.append(row)
-
-    def rms(values):
-        return math.sqrt(sum(v * v for v in values) / len(values)) if values else math.nan
-
     summary = {}
     for name in NUMBERS:
-        d, s = pooled[name]["diff"], pooled[name]["sd"]
-        summary[name] = {"runs": len(d), "rms_diff": rms(d), "mean_diff": sum(d) / len(d) if d else math.nan,
-                         "rms_sd": rms(s), "ratio": rms(d) / (math.sqrt(2.0) * rms(s)) if d else math.nan}
-    h = pooled["bed_height"]["diff"]
-    summary["bed_height"] = {"runs": len(h), "rms_relative": rms(h), "mean_relative": sum(h) / len(h) if h else math.nan}
+        differences, deviations = pooled[name]["differences"], pooled[name]["deviations"]
+        summary[name] = {"runs": len(differences), "rms_diff": rms(differences), "mean_diff": mean(differences),
+                         "rms_sd": rms(deviations),
+                         "ratio": rms(differences) / (math.sqrt(2.0) * rms(deviations)) if differences else math.nan}
+    summary["bed_height"] = {"runs": len(relative_heights), "rms_relative": rms(relative_heights),
+                             "mean_relative": mean(relative_heights)}
     return {"rows": rows, "pooled": summary}
+
+
+def finite_or_none(value):
+    """JSON has no NaN: a number that is not finite is written as null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_or_none(v) for v in value]
+    return value
 
 
 def reproduce(out: Path, precision: str, seeds: int, jobs: int) -> float:
@@ -156,7 +187,7 @@ def main() -> None:
                    "load_average": os.getloadavg()})
     print_table(result)
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(result, indent=1) + "\n")
+    RESULTS.write_text(json.dumps(finite_or_none(result), indent=1, allow_nan=False) + "\n")
     print(f"wrote {RESULTS}")
 
 

@@ -82,6 +82,9 @@ def _check(predicate, message):
 
 
 # ---------------------------------------------------------------- dataclasses
+PRECISIONS = ("f64", "f32")  # execution.precision
+
+
 @dataclass(frozen=True)
 class Material:
     """Elastic and contact properties of one named material."""
@@ -222,7 +225,7 @@ class ExecutionSettings:
     sort_interval: int = field(default=1000, metadata={"check": _check(_within(1, INT32_MAX), "a step count in [1, 2^31 - 1]")})
     # Floating-point precision of the fields and kernels: f64, or f32 (half the memory;
     # a process runs one precision, so a case with f32 needs its own process).
-    precision: str = field(default="f64", metadata={"choices": ("f64", "f32")})
+    precision: str = field(default="f64", metadata={"choices": PRECISIONS})
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from .. import arguments
+from ..config import PRECISIONS
 from ..runtime import ARCHES
 
 DEFAULT_BEDS = ["sr2", "sr2:10000", "sr2:100000"]
@@ -26,7 +27,7 @@ def register(subparsers) -> None:
     p.add_argument("--mode", default="auto", choices=["auto", "fused", "parallel"])
     p.add_argument("--threads", type=arguments.thread_count, action="append",
                    help="CPU threads (repeatable, default 1 and 2, as far as the machine has cores)")
-    p.add_argument("--precision", action="append", choices=["f64", "f32"],
+    p.add_argument("--precision", action="append", choices=PRECISIONS,
                    help="floating-point precision (repeatable, default f64); each bed runs every "
                         "precision back to back, so their ratio is measured in one run")
     p.add_argument("--arch", default="cpu", choices=ARCHES)

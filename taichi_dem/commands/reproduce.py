@@ -27,7 +27,8 @@ DEFAULT_SEEDS = 3
 
 
 def register(subparsers) -> None:
-    from ..study.matrix import GROUP_NAMES, PRECISIONS, STUDY_PRECISION
+    from ..config import PRECISIONS
+    from ..study.matrix import GROUP_NAMES, STUDY_PRECISION
 
     p = subparsers.add_parser(
         "reproduce", help="run the whole study (or a group of it) and draw its figures",
@@ -45,8 +46,9 @@ def register(subparsers) -> None:
                    help="quick variant: a quarter of the spheres in a quarter of the cross-section (same bed "
                         "height) and 5 s of soaking; default --out runs/study-quick")
     p.add_argument("--precision", choices=PRECISIONS, default=STUDY_PRECISION,
-                   help=f"floating-point precision of every run (default {STUDY_PRECISION}: as accurate as f64 "
-                        "within the replicate spread, and faster; docs/study.md, \"Precision\")")
+                   help=f"floating-point precision of every run (default {STUDY_PRECISION}: it moves the study's "
+                        "numbers about as much as a change of seed does, and is faster; docs/study.md, "
+                        "\"Precision\")")
     p.add_argument("--out", metavar="DIR", type=arguments.output_folder, help="study folder (default runs/study, or runs/study-quick)")
     p.add_argument("--report", action="store_true",
                    help="also copy the figures to renders/study/, render the gallery into renders/ and "
@@ -89,7 +91,7 @@ def reproduce_command(args: argparse.Namespace) -> int:
           flush=True)
     drawn = GroupFigures(groups, by_group, jobs, out)
     outcomes = run_jobs(all_jobs, out, options, echo=lambda m: print(m, flush=True), overwrite=args.overwrite,
-                        on_ended=drawn.run_ended)
+                        on_ended=drawn.run_ended, precision=args.precision)
     failed = [o for o in outcomes if o.state == "failed"]
     results, figures = drawn.finish()
     if args.report:
@@ -101,7 +103,7 @@ def reproduce_command(args: argparse.Namespace) -> int:
             _gallery(results, root / "renders")
         command = "taichi-dem reproduce " + " ".join(shlex.quote(a) for a in _command_args(args))
         path = write_report(root / "REPRODUCTION.md", results, copied, read_timings(out), command.strip(),
-                            quick is not None, args.seeds, root)
+                            quick is not None, args.seeds, root, args.precision)
         print(f"report {path}")
     print(f"reproduce: {len(outcomes) - len(failed)} of {len(outcomes)} runs complete; "
           f"{time.perf_counter() - started:.1f} s elapsed")
@@ -156,8 +158,6 @@ class GroupFigures:
 
 
 def _command_args(args) -> list[str]:
-    from ..study.matrix import STUDY_PRECISION
-
     out = []
     for g in args.group or []:
         out += ["--group", g]
@@ -169,8 +169,7 @@ def _command_args(args) -> list[str]:
         out += ["--scheduler", args.scheduler]
     if args.quick:
         out.append("--quick")
-    if args.precision != STUDY_PRECISION:
-        out += ["--precision", args.precision]
+    out += ["--precision", args.precision]  # always: the default may change, the report's runs do not
     if args.out:
         out += ["--out", str(args.out)]
     if args.report:

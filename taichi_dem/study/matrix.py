@@ -68,10 +68,9 @@ WALLS = ["x-", "x+", "y-", "y+", "z-", "z+"]
 
 # The precision the study's runs take (`taichi-dem reproduce --precision`; the case
 # files leave it to the engine's default, f64): over the 20 runs of the study, f32
-# moved the final indices by no more than two replicate seeds differ from each other
-# (docs/study.md, "Precision"), and it makes a step 15-30 % cheaper.
+# moved the final indices about as much as a change of seed does, and made the soaking
+# loops 15 % cheaper (docs/study.md, "Precision").
 STUDY_PRECISION = "f32"
-PRECISIONS = ("f32", "f64")
 
 # Case groups of `taichi-dem reproduce`, in the order of SPEC.md section 2.
 GROUP_NAMES = ("scale", "cross_section", "size_ratio_mixed", "kinetics", "layered")

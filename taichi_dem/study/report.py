@@ -10,7 +10,6 @@ explain.
 """
 from __future__ import annotations
 
-import collections
 import datetime
 import json
 import math
@@ -434,8 +433,6 @@ def runs_wall_time(timings: dict, cases) -> tuple[float, int]:
 def run_time_table(results: list[GroupResult], timings: dict) -> list[str]:
     """Appendix: each run's wall time, split into soaking (from run.json) and the rest
     (start-up and Taichi compilation, preparation, renders and plots)."""
-    import json
-
     rows = []
     shown = {c.name for r in results for c in r.cases}
     for result in results:
@@ -463,25 +460,10 @@ def run_time_table(results: list[GroupResult], timings: dict) -> list[str]:
             "|---|---|---|---|---|---|---|", *rows, ""]
 
 
-def run_precisions(results: list[GroupResult]) -> str:
-    """The runs' floating-point precision, from their run.json: "f32", "f64", or each
-    with its count ("2 runs in f32, 1 run in f64") where they differ."""
-    found = collections.Counter()
-    for result in results:
-        for case in result.cases:
-            for folder in case.folders:
-                try:
-                    found[json.loads((Path(folder) / "run.json").read_text())["engine"]["precision"]] += 1
-                except (OSError, ValueError, KeyError, TypeError):
-                    found["not recorded"] += 1
-    if len(found) == 1:
-        (name,) = found
-        return "precision not recorded" if name == "not recorded" else name
-    return ", ".join(f"{n} run{'' if n == 1 else 's'} in {name}" for name, n in sorted(found.items()))
-
-
 def write_report(path: Path, results: list[GroupResult], figures: dict[str, list[Path]], timings: dict,
-                 command: str, quick: bool, seeds: int, root: Path) -> Path:
+                 command: str, quick: bool, seeds: int, root: Path, precision: str) -> Path:
+    """REPRODUCTION.md from the groups' results; ``precision`` is the runs' (a result
+    holds only runs of the call's settings, its precision included)."""
     machine = machine_description()
     now = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
     lines = ["# Reproduction of the swelling-segregation study", ""]
@@ -498,7 +480,7 @@ def write_report(path: Path, results: list[GroupResult], figures: dict[str, list
         "",
         f"**Machine**: {machine['nproc']} CPU cores ({machine['cpu']}), {machine['system']}, Python "
         f"{machine['python']}, Taichi {machine['taichi']}; every run on one thread (CPU arch, fused mode, "
-        f"{run_precisions(results)}).",
+        f"{precision}).",
         "",
     ]
     invocations = [i for i in timings.get("invocations", []) if i.get("runs_executed")]

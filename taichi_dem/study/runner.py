@@ -24,7 +24,7 @@ from pathlib import Path
 from ..batch.executor import ClusterOptions, execute
 from ..batch.runs import BatchRun
 from ..batch.timings import TIMINGS_NAME, read_timings  # noqa: F401 - the study's timings file
-from .matrix import PRECISIONS, STUDY_PRECISION, CaseSpec
+from .matrix import STUDY_PRECISION, CaseSpec
 
 
 def default_cases_dir() -> Path:
@@ -77,11 +77,10 @@ class RunJob:
 
 def make_jobs(specs: list[CaseSpec], seeds: int, out: Path, cases_dir: Path, quick=None,
               precision: str = STUDY_PRECISION) -> list[RunJob]:
-    """The jobs of ``specs`` at seeds 1..``seeds``, each run in ``precision``."""
+    """The jobs of ``specs`` at seeds 1..``seeds``, each run in ``precision`` (checked
+    with the rest of the case when a job's case is read)."""
     from .matrix import case_named
 
-    if precision not in PRECISIONS:
-        raise ValueError(f"precision {precision!r}: one of {', '.join(PRECISIONS)}")
     jobs = []
     for spec in specs:
         ran = case_named(spec.same_run_as) if spec.same_run_as else spec
@@ -112,11 +111,12 @@ class RunOutcome:
 
 
 def run_jobs(jobs: list[RunJob], out: Path, options: ClusterOptions | None = None, echo=print,
-             overwrite: bool = False, on_ended=None) -> list[RunOutcome]:
+             overwrite: bool = False, on_ended=None, precision: str = STUDY_PRECISION) -> list[RunOutcome]:
     """Run every incomplete job on Dask; returns one outcome per job, in order.
-    ``on_ended``: called with each job's key once its run is skipped or has ended."""
+    ``on_ended``: called with each job's key once its run is skipped or has ended;
+    ``precision``: the jobs' (make_jobs), recorded with the call in timings.json."""
     groups = sorted({j.spec.group for j in jobs})
     outcomes = execute([j.batch_run() for j in jobs], out, options, echo=echo, overwrite=overwrite,
-                       invocation={"command": "reproduce", "groups": groups},
+                       invocation={"command": "reproduce", "groups": groups, "precision": precision},
                        on_outcome=None if on_ended is None else (lambda outcome: on_ended(outcome.run.key)))
     return [RunOutcome(job, o.state, o.wall_s, o.log, o.message) for job, o in zip(jobs, outcomes)]

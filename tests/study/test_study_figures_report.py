@@ -66,8 +66,9 @@ def test_layered_disagreement_is_reported_and_kinetics_p_values(tmp_path):
     timings = {"runs": {f"{c.spec.run_name}/seed{k}": {"wall_s": 2.0} for c in kin_cases for k in c.seeds},
                "invocations": [{"elapsed_s": 10.0, "jobs": 2, "runs_executed": 9, "runs_skipped": 0}]}
     report = write_report(tmp_path / "REPRODUCTION.md", [kin, lay], figures, timings, "taichi-dem reproduce",
-                          quick=False, seeds=3, root=tmp_path).read_text()
+                          quick=False, seeds=3, root=tmp_path, precision="f64").read_text()
     assert "**does not agree**" in report
+    assert "(CPU arch, fused mode, f64)" in report
     assert "18 s over 9 runs" in report
     assert "±" in report  # mean ± std over seeds
     assert "CPU cores" in report
