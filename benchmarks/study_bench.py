@@ -60,10 +60,12 @@ def shortened_cases(checkout: Path, folder: Path, soak: float) -> Path:
     return folder
 
 
-def reproduce(checkout: Path, work: Path, seeds: int, jobs: int, groups=(), soak: float | None = None) -> dict:
-    """One call of the study (or of its ``groups``, soaking ``soak`` s where given) in
-    ``checkout`` (its .venv's Python where it has one, else this interpreter with the
-    checkout first on the path), cold kernel cache."""
+def reproduce(checkout: Path, work: Path, seeds: int, jobs: int, groups=(), soak: float | None = None,
+              extra=()) -> dict:
+    """One call of the study (or of its ``groups``, soaking ``soak`` s where given, with
+    the further arguments ``extra``) in ``checkout`` (its .venv's Python where it has
+    one, else this interpreter with the checkout first on the path), cold kernel cache,
+    into ``work``/study."""
     cache, out = work / "cache", work / "study"
     python = checkout / ".venv" / "bin" / "python"
     own_python = python.is_file() and checkout != ROOT
@@ -81,6 +83,7 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int, groups=(), soak
         command += ["--group", group]
     if soak is not None:
         command += ["--cases", str(shortened_cases(checkout, work / "cases", soak))]
+    command += list(extra)
     before = os.getloadavg()[0]
     started = time.perf_counter()
     done = subprocess.run(command, cwd=checkout, env=env, capture_output=True, text=True)

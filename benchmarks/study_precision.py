@@ -23,10 +23,7 @@ import json
 import math
 import os
 import re
-import subprocess
-import sys
 import tempfile
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -133,15 +130,6 @@ def finite_or_none(value):
     return value
 
 
-def reproduce(out: Path, precision: str, seeds: int, jobs: int) -> float:
-    started = time.perf_counter()
-    env = {**os.environ, "TAICHI_DEM_CACHE": str(out.parent / f"cache_{precision}")}
-    subprocess.run([sys.executable, "-m", "taichi_dem", "reproduce", "--seeds", str(seeds), "--jobs", str(jobs),
-                    "--precision", precision, "--out", str(out), "--dashboard", "none"],
-                   cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - started
-
-
 def print_table(result: dict) -> None:
     print("| case | seed | " + " | ".join(f"{n} f64 -> f32 (in sd)" for n in NUMBERS) + " | bed height |")
     print("|---|---|" + "---|" * (len(NUMBERS) + 1))
@@ -176,9 +164,13 @@ def main() -> None:
     walls = {}
     with tempfile.TemporaryDirectory() as tmp:
         if args.run:
-            args.f64, args.f32 = Path(tmp) / "f64", Path(tmp) / "f32"
-            for precision, folder in (("f64", args.f64), ("f32", args.f32)):
-                walls[precision] = reproduce(folder, precision, args.seeds, args.jobs)
+            from study_bench import reproduce  # the study's call as study_bench.py times it
+
+            for precision in ("f64", "f32"):
+                work = Path(tmp) / precision
+                row = reproduce(ROOT, work, args.seeds, args.jobs, extra=("--precision", precision))
+                walls[precision] = row["wall_s"]
+                setattr(args, precision, work / "study")
                 print(f"reproduce --precision {precision}: {walls[precision]:.0f} s", flush=True)
         elif not (args.f64 and args.f32):
             p.error("give --run, or both --f64 and --f32")

@@ -91,7 +91,7 @@ def reproduce_command(args: argparse.Namespace) -> int:
           flush=True)
     drawn = GroupFigures(groups, by_group, jobs, out)
     outcomes = run_jobs(all_jobs, out, options, echo=lambda m: print(m, flush=True), overwrite=args.overwrite,
-                        on_ended=drawn.run_ended, precision=args.precision)
+                        on_ended=drawn.run_ended)
     failed = [o for o in outcomes if o.state == "failed"]
     results, figures = drawn.finish()
     if args.report:

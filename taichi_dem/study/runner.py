@@ -43,13 +43,15 @@ def run_key(spec: CaseSpec, seed: int) -> str:
 class RunJob:
     """One run: a case of the matrix at one seed, in its own folder.  A case that is
     the same simulation as another (``CaseSpec.same_run_as``) gets that case's job:
-    its file, folder and key, so that a study runs it once."""
+    its file, folder and key, so that a study runs it once.  Its case is run with
+    ``overrides`` (the quick variant's), then in ``precision``, at ``seed``."""
 
     spec: CaseSpec
     seed: int
     case_path: Path
     folder: Path
     overrides: tuple[str, ...] = ()
+    precision: str = STUDY_PRECISION
 
     @property
     def key(self) -> str:
@@ -57,7 +59,7 @@ class RunJob:
 
     @property
     def all_overrides(self) -> list[str]:
-        return [*self.overrides, f"seed={self.seed}"]
+        return [*self.overrides, f"execution.precision={self.precision}", f"seed={self.seed}"]
 
     def batch_run(self) -> BatchRun:
         return BatchRun(self.key, self.case_path, tuple(self.all_overrides), self.folder,
@@ -85,9 +87,9 @@ def make_jobs(specs: list[CaseSpec], seeds: int, out: Path, cases_dir: Path, qui
     for spec in specs:
         ran = case_named(spec.same_run_as) if spec.same_run_as else spec
         case_path = cases_dir / ran.file_name
-        overrides = (*(quick.overrides(ran) if quick else ()), f"execution.precision={precision}")
+        overrides = tuple(quick.overrides(ran)) if quick else ()
         for seed in range(1, seeds + 1):
-            jobs.append(RunJob(spec, seed, case_path, out / ran.name / f"seed{seed}", overrides))
+            jobs.append(RunJob(spec, seed, case_path, out / ran.name / f"seed{seed}", overrides, precision))
     return jobs
 
 
@@ -111,11 +113,12 @@ class RunOutcome:
 
 
 def run_jobs(jobs: list[RunJob], out: Path, options: ClusterOptions | None = None, echo=print,
-             overwrite: bool = False, on_ended=None, precision: str = STUDY_PRECISION) -> list[RunOutcome]:
+             overwrite: bool = False, on_ended=None) -> list[RunOutcome]:
     """Run every incomplete job on Dask; returns one outcome per job, in order.
-    ``on_ended``: called with each job's key once its run is skipped or has ended;
-    ``precision``: the jobs' (make_jobs), recorded with the call in timings.json."""
+    ``on_ended``: called with each job's key once its run is skipped or has ended.
+    The call's record in timings.json names its groups and its jobs' precision."""
     groups = sorted({j.spec.group for j in jobs})
+    precision = ", ".join(sorted({j.precision for j in jobs}))
     outcomes = execute([j.batch_run() for j in jobs], out, options, echo=echo, overwrite=overwrite,
                        invocation={"command": "reproduce", "groups": groups, "precision": precision},
                        on_outcome=None if on_ended is None else (lambda outcome: on_ended(outcome.run.key)))
