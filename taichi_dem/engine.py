@@ -82,32 +82,35 @@ def capacity_for(case: Case) -> int:
     return case.contact.neighbour_capacity or neighbour_capacity(case)
 
 
+def grid_settings(case: Case, capacity: int | None = None) -> tuple:
+    """What the neighbour grid takes of a case: the lists' capacity, the skin
+    fraction, the box, the species' dry radii and the layout asked for."""
+    return (capacity or capacity_for(case), case.contact.skin_fraction, case.box.lower, case.box.upper,
+            [sp.radius for sp in case.species], case.contact.grid)
+
+
 @ti.data_oriented
 class Engine:
     """Owns the device state and the step for one case."""
 
     def __init__(self, case: Case, count: int, capacity: int | None = None, arch: str = "cpu", workers: int = 0):
-        self.case = case
         # by the threads of the pool this process runs (a thread count asked for after
         # Taichi started would not change it)
         threads = cpu_threads()
+        self.arch = arch
         self.mode = choose_mode(case, count, arch, threads)
         self.workers = team_size(case, self.mode, arch, threads, wanted=workers)
-        self.capacity = capacity or capacity_for(case)
         self.fields = FieldAllocator()
         self.state = ParticleState(count, self.fields, slots=sphere_slots(count))
         self.partner_loads = PartnerLoads(self.state, self.workers, self.fields)
         self.contact = ContactModel(case, self.fields)
         self.walls = Walls(case.box, self.contact, self.state, self.fields, listed=case.contact.skip_far_walls)
-        self.grid = NeighbourGrid(self.state, self.fields, self.capacity, case.contact.skin_fraction,
-                                  case.box.lower, case.box.upper, [sp.radius for sp in case.species],
-                                  case.contact.grid, movers=(self.state, self.walls))
+        self.grid = NeighbourGrid(self.state, self.fields, *grid_settings(case, capacity),
+                                  movers=(self.state, self.walls))
         self.grid_layout = self.grid.layout
         self.swelling = SwellingLaw(case, self.fields)
         self.runaway = RunawayCheck(self.walls, self.state, self.fields)
         self.gravity = self.fields.vector(3, float)  # a field, not a constant: cases share the kernels
-        self.sorting = sorting_on(case, count) and not self.grid.renumbers  # dense grids sort at every build
-        self.steps_since_sort = case.execution.sort_interval  # sort before the first step
         # What the pair loop reads once of sphere i for all its listed pairs.
         self.Sphere = ti.types.struct(x=ti.types.vector(3, float), radius=float, species=ti.i32)
         launcher = lambda phases, **kw: Launcher(self.state, phases, self.halted, self.fields,
@@ -116,9 +119,47 @@ class Engine:
         # the lists' build, most of a shape's compilation, are compiled once.
         self.stepper = launcher(self.step_phases())
         self.fields.finalize()
+        self.shape = self.shape_for(case, count, capacity, arch, workers)
+        self._start(case, count, capacity)
+
+    def _start(self, case: Case, count: int, capacity: int | None) -> None:
+        """Write the case's numbers into the fields: the engine as built for it."""
+        self.case = case
+        self.capacity = capacity or capacity_for(case)
+        self.sorting = sorting_on(case, count) and not self.grid.renumbers  # dense grids sort at every build
+        self.steps_since_sort = case.execution.sort_interval  # sort before the first step
         self.gravity[None] = list(case.gravity)
         for part in (self.state, self.contact, self.walls, self.grid, self.swelling, self.runaway):
             part.initialise()
+
+    @staticmethod
+    def shape_for(case: Case, count: int, capacity: int | None = None, arch: str = "cpu", workers: int = 0) -> tuple:
+        """Everything the engine's kernels hold of a case as compile-time: the mode and
+        team, the allocated sizes, the contact options, the walls, the species and
+        swelling.  Cases of one shape run on one engine (take_case); the rest of a
+        case (its numbers) lives in fields."""
+        threads = cpu_threads()
+        mode = choose_mode(case, count, arch, threads)
+        return (arch, mode, team_size(case, mode, arch, threads, wanted=workers), sphere_slots(count),
+                ContactModel.shape_for(case), Walls.shape_for(case.box, listed=case.contact.skip_far_walls),
+                NeighbourGrid.shape_for(count, *grid_settings(case, capacity)),
+                SwellingLaw.shape_for(case))
+
+    def take_case(self, case: Case, count: int, capacity: int | None = None, workers: int = 0) -> bool:
+        """Become the engine of another case of this engine's shape (shape_for), as an
+        engine built for it would be: every field zero, then the case's numbers;
+        its compiled kernels serve unchanged (a new engine compiles or loads them
+        again, some seconds a run).  False, and nothing changed, for another shape."""
+        if self.shape_for(case, count, capacity, self.arch, workers) != self.shape:
+            return False
+        self.fields.zero()
+        self.contact.configure(case)
+        self.walls.configure(case.box)
+        self.state.configure(count)
+        self.grid.configure(count, *grid_settings(case, capacity))
+        self.swelling.configure(case)
+        self._start(case, count, capacity)
+        return True
 
     def close(self) -> None:
         """Free the engine's fields (its SNode tree); the engine is unusable after."""

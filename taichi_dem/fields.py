@@ -13,6 +13,7 @@ class FieldAllocator:
     def __init__(self):
         self.builder = ti.FieldsBuilder()
         self.tree = None
+        self.placed = []  # every field, in the order placed
 
     def field(self, dtype, shape=()):
         f = ti.field(dtype)
@@ -29,6 +30,7 @@ class FieldAllocator:
         block is row-major (f[i, k] beside f[i, k + 1]) unless ``column_major``
         (f[i, k] beside f[i + 1, k])."""
         shape = tuple(shape) if isinstance(shape, (tuple, list)) else (shape,)
+        self.placed.extend(fields)
         if shape == ():
             self.builder.place(*fields)
         elif column_major and len(shape) == 2:
@@ -38,6 +40,11 @@ class FieldAllocator:
 
     def finalize(self) -> None:
         self.tree = self.builder.finalize()
+
+    def zero(self) -> None:
+        """Every field back to zero, as the tree was when finalised."""
+        for f in self.placed:
+            f.fill(0)
 
     def destroy(self) -> None:
         if self.tree is not None:

@@ -87,21 +87,9 @@ class NeighbourGrid:
         self.state = state
         # A list holds up to ``capacity`` pairs (the case's, a field); its allocated
         # entries are that rounded up to a shared size.
-        self.capacity = int(capacity)
-        self.list_entries = list_slots(self.capacity, state.count)
-        smallest_cell = smallest_cell_size(radii, skin_fraction)
-        self.layout = choose_layout(layout, state.count, lower, upper, smallest_cell)
-        if self.layout == "dense":
-            cell_limits = dense_cell_limits(lower, upper, smallest_cell)
-            buckets = math.prod(cell_limits)
-            extent = [u - l for l, u in zip(lower, upper)]
-        else:
-            cell_limits = (1, 1, 1)
-            buckets = bucket_count_for(state.count)
-            extent = [1.0, 1.0, 1.0]
-        # The case's numbers, which initialise writes into the fields below.
-        self._numbers = {"origin": list(lower), "extent": extent, "limits": list(cell_limits),
-                         "skin_fraction": skin_fraction, "bucket_count": buckets, "list_capacity": self.capacity}
+        self.shape = self.shape_for(state.count, capacity, skin_fraction, lower, upper, radii, layout)
+        self.list_entries, self.layout, allocated_buckets = self.shape
+        self.configure(state.count, capacity, skin_fraction, lower, upper, radii, layout)
         self.list_capacity = alloc.field(ti.i32, ())
         self.origin = alloc.vector(3, float, ())
         self.extent = alloc.vector(3, float, ())
@@ -110,7 +98,6 @@ class NeighbourGrid:
         # cells of the dense grid (cell_limits) or hash buckets (a power of two) in use
         self.bucket_count = alloc.field(ti.i32, ())
         self.cells_per_axis = alloc.vector(3, ti.i32, ())
-        allocated_buckets = cell_slots(self.layout, buckets, state.count)
         self.bucket_size = alloc.field(ti.i32, allocated_buckets)
         self.bucket_start = alloc.field(ti.i32, allocated_buckets)
         self.bucket_fill = alloc.field(ti.i32, allocated_buckets)
@@ -150,6 +137,36 @@ class NeighbourGrid:
         self.skin_used = alloc.field(float, ())
         self.overflow_needed = alloc.field(ti.i32, ())
         self.rebuild_count = alloc.field(ti.i32, ())
+
+    @staticmethod
+    def _plan(count, capacity, skin_fraction, lower, upper, radii, layout) -> tuple:
+        """(shape, the case's numbers) of a grid: see shape_for and configure."""
+        capacity = int(capacity)
+        smallest_cell = smallest_cell_size(radii, skin_fraction)
+        layout = choose_layout(layout, count, lower, upper, smallest_cell)
+        if layout == "dense":
+            cell_limits = dense_cell_limits(lower, upper, smallest_cell)
+            buckets = math.prod(cell_limits)
+            extent = [u - l for l, u in zip(lower, upper)]
+        else:
+            cell_limits = (1, 1, 1)
+            buckets = bucket_count_for(count)
+            extent = [1.0, 1.0, 1.0]
+        shape = (list_slots(capacity, count), layout, cell_slots(layout, buckets, count))
+        numbers = {"origin": list(lower), "extent": extent, "limits": list(cell_limits),
+                   "skin_fraction": skin_fraction, "bucket_count": buckets, "list_capacity": capacity}
+        return shape, numbers
+
+    @classmethod
+    def shape_for(cls, count, capacity, skin_fraction, lower, upper, radii, layout="auto") -> tuple:
+        """What the kernels hold of a grid (engine.Engine.take_case): the entries
+        allocated per list, the layout and the cells or buckets allocated."""
+        return cls._plan(count, capacity, skin_fraction, lower, upper, radii, layout)[0]
+
+    def configure(self, count, capacity, skin_fraction, lower, upper, radii, layout="auto") -> None:
+        """The case's numbers (box, cells, skin, capacity), written by initialise."""
+        self.capacity = int(capacity)
+        self._numbers = self._plan(count, capacity, skin_fraction, lower, upper, radii, layout)[1]
 
     def initialise(self) -> None:
         for name, value in self._numbers.items():

@@ -51,14 +51,22 @@ class SoakPosition:
 
 
 class Simulation:
-    """A case on Taichi.  ``arch`` is "cpu" (default) or a GPU arch ("gpu", "cuda")."""
+    """A case on Taichi.  ``arch`` is "cpu" (default) or a GPU arch ("gpu", "cuda").
+    ``engine``: an earlier simulation's engine, which this one takes over when the case
+    is of its shape (engine.Engine.take_case: no kernel compiled or loaded again) and
+    closes otherwise; the earlier simulation cannot step afterwards."""
 
-    def __init__(self, case, arch: str = "cpu", debug: bool = False, threads: int | None = None, workers: int = 0):
+    def __init__(self, case, arch: str = "cpu", debug: bool = False, threads: int | None = None, workers: int = 0,
+                 engine=None):
         self.case: Case = case if isinstance(case, Case) else load_case(case)
         self.arch = ensure_taichi(arch, debug=debug, threads=threads, precision=self.case.execution.precision)
         from .engine import Engine  # Taichi modules load after ti.init
 
-        self.engine = Engine(self.case, self.case.particle_count(), arch=self.arch, workers=workers)
+        count = self.case.particle_count()
+        self.engine_taken = engine is not None and engine.take_case(self.case, count, workers=workers)
+        if engine is not None and not self.engine_taken:
+            engine.close()
+        self.engine = engine if self.engine_taken else Engine(self.case, count, arch=self.arch, workers=workers)
         self.dt = self.case.time_step()
         self.time = 0.0  # soaking time (s)
         self.step_count = 0  # soaking steps taken
@@ -371,6 +379,8 @@ class Simulation:
         log.info("case %s: %d spheres, dt = %.4g s, mode %s on %d worker%s", self.case.name,
                  self.case.particle_count(), self.dt, self.engine.mode, self.engine.workers,
                  "s" if self.engine.workers > 1 else "")
+        if self.engine_taken:
+            log.info("engine: an earlier run's in this process, of this case's shape (its kernels compiled)")
         log.info("work: %s", estimate_work(self.case).describe())
 
     def _prepare_for_run(self, out: Path, progress=None) -> None:

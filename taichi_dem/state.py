@@ -42,6 +42,12 @@ class ParticleState:
         # What a sphere carries when it moves to another slot (a renumbering).
         self.carried_fields = [getattr(self, name) for name in self.PER_SPHERE]
 
+    def configure(self, count: int) -> None:
+        """Another case's ``count`` spheres in these slots (engine.Engine.take_case)."""
+        if not 0 < count <= self.slots:
+            raise ValueError(f"{count} spheres do not fit {self.slots} slots")
+        self.count = count
+
     def initialise(self) -> None:
         self.active[None] = self.count
 

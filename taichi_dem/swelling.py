@@ -24,8 +24,9 @@ class SwellingLaw:
     """Per-species swelling parameters and the growth of the current step."""
 
     def __init__(self, case: Case, alloc):
-        n = len(case.species)
-        self.case = case
+        self.shape = self.shape_for(case)
+        n, self.active = self.shape
+        self.configure(case)
         self.swells = alloc.field(ti.i32, n)  # 1 for the exponential law, 0 for "none"
         self.rate = alloc.field(float, n)
         self.cube_minus_one = alloc.field(float, n)
@@ -33,7 +34,16 @@ class SwellingLaw:
         self.mass_beta = alloc.field(float, n)
         self.volume_factor = alloc.field(float, n)  # V/V0 and r/r0 at the current step
         self.radius_factor = alloc.field(float, n)
-        self.active = any(s.swelling.law != "none" for s in case.species)
+
+    @staticmethod
+    def shape_for(case: Case) -> tuple:
+        """What the kernels hold of a case's swelling (engine.Engine.take_case): the
+        species count and whether any species swells."""
+        return len(case.species), any(s.swelling.law != "none" for s in case.species)
+
+    def configure(self, case: Case) -> None:
+        """The case whose laws initialise writes."""
+        self.case = case
 
     def initialise(self) -> None:
         for k, s in enumerate(self.case.species):

@@ -36,22 +36,30 @@ def wall_planes(box) -> list[tuple[int, int, int, float]]:
 @ti.data_oriented
 class Walls:
     def __init__(self, box, contact, state, alloc, listed: bool = True):
-        planes = wall_planes(box)
-        # (slot, axis, inward sign) of each wall the box has, and the planes' coordinates
-        self.faces = tuple((slot, axis, sign) for slot, axis, sign, _ in planes)
-        self.plane_coordinates = {slot: coordinate for slot, _, _, coordinate in planes}
+        self.shape = self.shape_for(box, listed)
+        # (slot, axis, inward sign) of each wall the box has; listed: check only the
+        # walls listed at the build (contact.skip_far_walls), otherwise every wall every step
+        self.faces, self.listed_only = self.shape
+        self.configure(box)
         self.plane = alloc.field(float, len(WALL_NAMES))
         self.contact = contact
         self.state = state
         self.springs = alloc.vector(3, float, (state.slots, len(WALL_NAMES)))
         self.near = alloc.field(ti.i32, state.slots)
-        # listed: check only the walls listed at the build (contact.skip_far_walls);
-        # otherwise every wall every step.
-        self.listed_only = listed
         # What a sphere keeps in its slot from build to build (a renumbering moves it),
         # and what a build records per slot.
         self.carried_fields = [self.springs]
         self.build_records = [self.near]
+
+    @staticmethod
+    def shape_for(box, listed: bool = True) -> tuple:
+        """What the kernels hold of a box's walls (engine.Engine.take_case): each
+        wall's slot, axis and facing, and whether only listed walls are checked."""
+        return tuple((slot, axis, sign) for slot, axis, sign, _ in wall_planes(box)), bool(listed)
+
+    def configure(self, box) -> None:
+        """The planes' coordinates, written by initialise."""
+        self.plane_coordinates = {slot: coordinate for slot, _, _, coordinate in wall_planes(box)}
 
     def initialise(self) -> None:
         for slot, coordinate in self.plane_coordinates.items():

@@ -168,6 +168,7 @@ def test_a_resume_keeps_the_team_of_its_checkpoint_where_the_case_leaves_it_to_t
 
     class Built:
         def __init__(self, case, **kwargs):
+            self.case = case
             built.append(kwargs["workers"])
 
         def run(self, out, **kwargs):

@@ -88,8 +88,9 @@ def _log_event(message: dict) -> str:
 
 
 def child_command(request: dict, staged: Path, resume: bool = False) -> list[str]:
-    """``python -m taichi_dem.batch.task ...`` for ``request``, writing into ``staged``
-    (``resume``: continuing the soak of the checkpoint there)."""
+    """``python -m taichi_dem.batch.task ...`` running ``request`` alone in a process
+    of its own, writing into ``staged`` (``resume``: continuing the soak of the
+    checkpoint there): the run a task hands its run server (server_request), by hand."""
     cmd = [sys.executable, "-m", "taichi_dem.batch.task", "--case", str(request["case_path"]),
            "--out", str(staged), "--parent-pid", str(os.getpid()), "--arch", request.get("arch", "cpu")]
     if resume:
@@ -101,6 +102,12 @@ def child_command(request: dict, staged: Path, resume: bool = False) -> list[str
     for o in request["overrides"]:
         cmd += ["--set", o]
     return cmd
+
+
+def server_request(request: dict, staged: Path, resume: bool, log: Path) -> dict:
+    """The line a run server (serve) gets for ``request``, writing into ``staged``."""
+    return {"case": str(request["case_path"]), "overrides": list(request["overrides"]), "out": str(staged),
+            "resume": resume, "draw": not request.get("draw_in_worker"), "log": str(log)}
 
 
 def _write_json(path: Path, data: dict) -> None:
@@ -232,24 +239,18 @@ def run_task(request: dict) -> dict:
             "code": package_source_hash(), "resumed": resumed}
     started = time.perf_counter()
     loads = []
-    with open(log_path, "a" if resumed else "w") as log:
-        proc = subprocess.Popen(child_command(request, staged, resume=resumed), stdout=log,
-                                stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
-        info["child_pid"] = proc.pid
-        info["worker"] = _log_event({"event": "started", "key": request["key"], "token": token,
-                                     "resumed": resumed})
-        _write_json(attempt_dir / "attempt.json", info)
-        while True:
-            if hasattr(os, "getloadavg"):
-                loads.append(os.getloadavg()[0])
-            try:
-                rc = proc.wait(timeout=LOAD_SAMPLE_S)
-                break
-            except subprocess.TimeoutExpired:
-                continue
+    if not resumed:
+        log_path.write_text("")
+    server = RunServer.take(request.get("arch", "cpu"), request.get("threads"),
+                            expected()["execution"]["precision"])
+    info["child_pid"] = server.pid
+    info["worker"] = _log_event({"event": "started", "key": request["key"], "token": token, "resumed": resumed})
+    _write_json(attempt_dir / "attempt.json", info)
+    rc = server.run(request, staged, resumed, log_path,
+                    waiting=lambda: loads.append(os.getloadavg()[0]) if hasattr(os, "getloadavg") else None)
     wall = time.perf_counter() - started
     if rc < 0 or rc in STOPPED_CODES or _run_state(staged) == "interrupted":
-        raise RunInterrupted(f"{request['key']}: its process {proc.pid} was "
+        raise RunInterrupted(f"{request['key']}: its process {server.pid} was "
                              + (f"killed by signal {-rc}" if rc < 0 else f"stopped (exit status {rc})")
                              + f"; log {log_path}")
     result = {**info, "state": "failed", "message": "", "wall_s": wall, "returncode": rc, "load_average": loads}
@@ -355,12 +356,161 @@ def _die_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
 
 
+def serve_one(request: dict, arch: str, threads: int | None, engine=None) -> tuple[int, object]:
+    """Run ``request`` (case, overrides, out, resume, draw) here: (exit status as the
+    run command's, the engine to take the next run of its shape, or None)."""
+    from ..commands.run import run_simulation, simulation_for
+    from ..config import load_case
+    from ..errors import Interrupted, UserError
+
+    try:
+        case = load_case(request["case"], overrides=list(request["overrides"]))
+        out = Path(request["out"])
+        simulation = simulation_for(case, out, arch, threads, request["resume"], engine)
+        engine = simulation.engine
+        out = run_simulation(simulation, out, progress=False, resume=request["resume"], draw=request["draw"])
+    except UserError as exc:
+        print(f"taichi-dem: error: {exc}", file=sys.stderr)
+        return 2, None
+    except Interrupted as exc:
+        print(f"taichi-dem: {exc}", file=sys.stderr)
+        return 128 + exc.signal_number, None
+    except Exception:  # noqa: BLE001 - reported in the run's log, as an uncaught error would be
+        import traceback
+
+        traceback.print_exc()
+        return 1, None
+    print(f"run folder: {out}")
+    return 0, engine
+
+
+def _into_log(path: str):
+    """Standard output and error (the file descriptors, so Taichi's own output too)
+    into the log at ``path`` until the returned function is called."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+
+    def restore():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        for target, fd in zip((1, 2), saved):
+            os.dup2(fd, target)
+            os.close(fd)
+    return restore
+
+
+def serve(reply_fd: int, arch: str, threads: int | None) -> int:
+    """The run server: one request a line on standard input (JSON: serve_one's and
+    ``log``), each run with its output in its log, its exit status replied on
+    ``reply_fd``.  Runs of one shape share one engine (engine.Engine.take_case).  The
+    server ends after a run that did not complete (a stop, an error), with that
+    run's status, and when its input closes."""
+    engine = None
+    for line in sys.stdin:
+        request = json.loads(line)
+        restore = _into_log(request["log"])
+        try:
+            rc, engine = serve_one(request, arch, threads, engine)
+        finally:
+            restore()
+        os.write(reply_fd, (json.dumps({"returncode": rc}) + "\n").encode())
+        if rc != 0:
+            return rc
+    return 0
+
+
+class RunServer:
+    """A run server process of this worker (serve), started by the first task that
+    needs one and kept, idle, for the next task of the same arch, threads and
+    precision (which Taichi fixes for a process)."""
+
+    _idle: list = []
+    _lock = threading.Lock()
+
+    def __init__(self, arch: str, threads: int | None, precision: str):
+        self.key = (arch, threads, precision)
+        read, write = os.pipe()
+        cmd = [sys.executable, "-m", "taichi_dem.batch.task", "--serve", "--reply-fd", str(write),
+               "--parent-pid", str(os.getpid()), "--arch", arch]
+        if threads:
+            cmd += ["--threads", str(threads)]
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, pass_fds=(write,),
+                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        os.close(write)
+        self.replies = os.fdopen(read, "rb", buffering=0)
+        self.pid = self.proc.pid
+
+    @classmethod
+    def take(cls, arch: str, threads: int | None, precision: str) -> "RunServer":
+        """An idle server of this key (the others end), else a new one."""
+        key = (arch, threads, precision)
+        with cls._lock:
+            found = None
+            for server in cls._idle:
+                if found is None and server.key == key and server.proc.poll() is None:
+                    found = server
+                else:
+                    server.end()
+            cls._idle = []
+        return found or cls(arch, threads, precision)
+
+    def run(self, request: dict, staged: Path, resume: bool, log: Path, waiting=None) -> int:
+        """Run ``request``'s case into ``staged``, its output appended to ``log``; the
+        exit status (negative: the server was killed by that signal).  ``waiting``:
+        called every LOAD_SAMPLE_S while the run goes.  A server whose run completed
+        goes back to the idle ones; any other ends."""
+        import select
+
+        try:
+            self.proc.stdin.write((json.dumps(server_request(request, staged, resume, log)) + "\n").encode())
+            self.proc.stdin.flush()
+        except OSError:
+            pass  # the server has ended: its status below
+        reply = b""
+        while not reply.endswith(b"\n"):
+            if waiting is not None:
+                waiting()
+            ready, _, _ = select.select([self.replies], [], [], LOAD_SAMPLE_S)
+            if ready:
+                chunk = self.replies.read(4096)
+                if not chunk:
+                    break  # the server ended without a reply
+                reply += chunk
+        if reply.endswith(b"\n"):
+            rc = json.loads(reply)["returncode"]
+            if rc == 0:
+                with self._lock:
+                    self._idle.append(self)
+                return 0
+        else:
+            rc = None
+        status = self.end(wait=True)
+        return status if rc is None else rc
+
+    def end(self, wait: bool = False):
+        """Close the server's input (it ends once idle); ``wait``: for its exit status."""
+        try:
+            self.proc.stdin.close()
+        except OSError:
+            pass
+        self.replies.close()
+        if wait:
+            return self.proc.wait()
+        return None
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m taichi_dem.batch.task",
-                                description="Run one case into a run folder, stopping with the parent process "
-                                            "(started by a Dask task; see taichi_dem.batch.task).")
-    p.add_argument("--case", required=True)
-    p.add_argument("--out", required=True)
+                                description="Run one case into a run folder, or serve runs one after another "
+                                            "(--serve), stopping with the parent process (started by a Dask task; "
+                                            "see taichi_dem.batch.task).")
+    p.add_argument("--case")
+    p.add_argument("--out")
     p.add_argument("--set", dest="overrides", action="append", default=[])
     p.add_argument("--arch", default="cpu")
     p.add_argument("--threads", type=int)
@@ -368,25 +518,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-drawing", action="store_true",
                    help="leave the renders and plots to the task's worker, which draws them once this process has "
                         "ended: the host's cores are busy with other runs")
+    p.add_argument("--serve", action="store_true", help="run the requests read from standard input (serve)")
+    p.add_argument("--reply-fd", type=int, help="where --serve writes each run's exit status")
     p.add_argument("--parent-pid", type=int, required=True)
     args = p.parse_args(argv)
     _die_with_parent(args.parent_pid)
-    from ..commands.run import run_case
-    from ..config import load_case
-    from ..errors import Interrupted, UserError
-
-    try:
-        case = load_case(args.case, overrides=args.overrides)
-        out = run_case(case, Path(args.out), arch=args.arch, threads=args.threads, progress=False,
-                       resume=args.resume, draw=not args.no_drawing)
-    except UserError as exc:
-        print(f"taichi-dem: error: {exc}", file=sys.stderr)
-        return 2
-    except Interrupted as exc:
-        print(f"taichi-dem: {exc}", file=sys.stderr)
-        return 128 + exc.signal_number
-    print(f"run folder: {out}")
-    return 0
+    if args.serve:
+        return serve(args.reply_fd, args.arch, args.threads)
+    if not (args.case and args.out):
+        p.error("--case and --out are required without --serve")
+    rc, _ = serve_one({"case": args.case, "overrides": args.overrides, "out": args.out, "resume": args.resume,
+                       "draw": not args.no_drawing}, args.arch, args.threads)
+    return rc
 
 
 if __name__ == "__main__":

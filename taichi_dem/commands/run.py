@@ -106,11 +106,13 @@ def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress:
     """Prepare and soak a case into the run folder ``out`` (``resume``: continue its
     soak from the folder's checkpoint), then, unless ``draw`` is false (a batch task
     draws them in its worker: batch/task.py), draw its default renders and plots
-    (what ``taichi-dem run`` does after checking its arguments).  The second drawing
-    process starts once the simulation is made, so that its imports overlap the
-    preparation and the soak (render/drawing.py)."""
-    from contextlib import nullcontext
+    (what ``taichi-dem run`` does after checking its arguments)."""
+    return run_simulation(simulation_for(case, out, arch, threads, resume), out, progress, resume, draw)
 
+
+def simulation_for(case, out, arch: str = "cpu", threads: int | None = None, resume: bool = False, engine=None):
+    """The Simulation of a run of ``case`` into ``out`` (``engine``: an earlier
+    simulation's, taken over where the case's shape allows: simulation.Simulation)."""
     from ..checkpoint import written_workers
     from ..simulation import Simulation
 
@@ -118,10 +120,17 @@ def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress:
     # team to the idle cores, whose count may have changed since (a team of another
     # size sums the pair loads in another order: not bit for bit the same)
     workers = written_workers(out) if resume and not case.execution.workers else 0
-    # made before the drawing process starts: its engine counts the idle cores for its
-    # team (engine.team_size), which the drawing process's start-up would take from
-    simulation = Simulation(case, arch=arch, threads=threads, workers=workers)
-    with drawer_for(case) if draw else nullcontext() as drawer:
+    return Simulation(case, arch=arch, threads=threads, workers=workers, engine=engine)
+
+
+def run_simulation(simulation, out, progress: bool | None = None, resume: bool = False, draw: bool = True) -> Path:
+    """Run ``simulation`` into ``out`` and draw it (run_case).  The simulation is made
+    before the second drawing process starts, which then imports while the bed is
+    prepared and soaked (render/drawing.py): the engine counts the idle cores for its
+    team (engine.team_size), which the drawing process's start-up would take from."""
+    from contextlib import nullcontext
+
+    with drawer_for(simulation.case) if draw else nullcontext() as drawer:
         out = simulation.run(out, progress=progress, resume=resume)
         if drawer is not None:
             drawer.draw(out)

@@ -63,15 +63,26 @@ class ContactModel:
     prefactors and mu, from the tables above (a wall: R* = r, m* = m)."""
 
     def __init__(self, case: Case, alloc):
-        self.store_force = case.contact.tangential == "increment"
-        self.clip_normal = case.contact.clip_normal_force
-        self._tables = parameter_tables(case)
-        for name, values in self._tables.items():
-            setattr(self, name, alloc.field(float, values.shape))
+        self.shape = self.shape_for(case)
+        self.store_force, self.clip_normal, tables = self.shape
+        self.configure(case)
+        for name, shape in tables:
+            setattr(self, name, alloc.field(float, shape))
         # Made here, after ti.init, so that ``float`` is the run's precision.
         self.Pair = ti.types.struct(radius_i=float, radius_j=float, radius_eff=float, mass_eff=float,
                                     youngs=float, shear=float, damping_normal=float, damping_tangential=float,
                                     friction=float)
+
+    @staticmethod
+    def shape_for(case: Case) -> tuple:
+        """What the kernels hold of a case's contact model (engine.Engine.take_case):
+        the options and the tables' shapes."""
+        tables = tuple((name, values.shape) for name, values in parameter_tables(case).items())
+        return case.contact.tangential == "increment", case.contact.clip_normal_force, tables
+
+    def configure(self, case: Case) -> None:
+        """The case's tables, written by initialise."""
+        self._tables = parameter_tables(case)
 
     def initialise(self) -> None:
         for name, values in self._tables.items():

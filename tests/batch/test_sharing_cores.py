@@ -29,6 +29,7 @@ def test_a_second_drawing_process_only_where_the_workers_leave_a_core_idle(monke
     request = executor._request(BatchRun("a/seed1", CASE, (), tmp_path / "a"), tmp_path, options,
                                 not options.leaves_cores_idle(runs))
     assert request["draw_in_worker"] is not idle
+    assert task.server_request(request, tmp_path / "staged", False, tmp_path / "log")["draw"] is idle
     assert ("--no-drawing" in task.child_command(request, tmp_path / "staged")) is not idle
 
 
@@ -38,11 +39,12 @@ def test_the_run_process_draws_unless_its_worker_will(monkeypatch, tmp_path, fla
 
     seen = {}
 
-    def run_case(case, out, **options):
+    def run_simulation(simulation, out, **options):
         seen.update(options)
         return out
 
-    monkeypatch.setattr(run_command, "run_case", run_case)
+    monkeypatch.setattr(run_command, "simulation_for", lambda case, out, *args: type("S", (), {"engine": None}))
+    monkeypatch.setattr(run_command, "run_simulation", run_simulation)
     monkeypatch.setattr(task, "_die_with_parent", lambda pid: None)
     argv = ["--case", str(CASE), "--out", str(tmp_path / "run"), "--parent-pid", str(os.getppid())] + flag
     assert task.main(argv) == 0

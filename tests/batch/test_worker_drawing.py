@@ -64,8 +64,9 @@ def test_the_worker_draws_what_the_runs_own_process_draws(runs):
 def test_the_runs_process_leaves_the_drawing_to_the_worker(runs, tmp_path):
     out, _, before = runs
     assert before == {"pictures": set(), "moved": False}  # drawn in the staged folder, then moved
-    assert "--no-drawing" in task.child_command(request(out, "worker", True), tmp_path)
-    assert "--no-drawing" not in task.child_command(request(out, "process", False), tmp_path)
+    for key, in_worker in (("worker", True), ("process", False)):
+        assert task.server_request(request(out, key, in_worker), tmp_path, False, tmp_path / "log")["draw"] is not in_worker
+        assert ("--no-drawing" in task.child_command(request(out, key, in_worker), tmp_path)) is in_worker
     assert not (out / task.STAGING_NAME).exists() or not any((out / task.STAGING_NAME).iterdir())
 
 
