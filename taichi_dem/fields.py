@@ -9,6 +9,16 @@ FieldsBuilder, and finalised once; ``destroy`` frees the tree.
 import taichi as ti
 
 
+ZERO_AT_ONCE = 32  # fields a zeroing kernel unrolls (Taichi warns beyond 32)
+
+
+@ti.kernel
+def _zero(fields: ti.template()):
+    for f in ti.static(fields):
+        for I in ti.grouped(f):
+            f[I] = ti.cast(0, f.dtype)
+
+
 class FieldAllocator:
     def __init__(self):
         self.builder = ti.FieldsBuilder()
@@ -42,9 +52,10 @@ class FieldAllocator:
         self.tree = self.builder.finalize()
 
     def zero(self) -> None:
-        """Every field back to zero, as the tree was when finalised."""
-        for f in self.placed:
-            f.fill(0)
+        """Every field back to zero, as the tree was when finalised: a kernel per
+        ZERO_AT_ONCE fields (a fill per field would compile one kernel each)."""
+        for k in range(0, len(self.placed), ZERO_AT_ONCE):
+            _zero(tuple(self.placed[k:k + ZERO_AT_ONCE]))
 
     def destroy(self) -> None:
         if self.tree is not None:

@@ -409,7 +409,11 @@ def serve(reply_fd: int, arch: str, threads: int | None) -> int:
     ``log``), each run with its output in its log, its exit status replied on
     ``reply_fd``.  Runs of one shape share one engine (engine.Engine.take_case).  The
     server ends after a run that did not complete (a stop, an error), with that
-    run's status, and when its input closes."""
+    run's status, and when its input closes.  SIGTERM (its worker's end) ends it as
+    an exit does, so that Taichi writes the kernels it compiled into the offline
+    cache, which it does only when a process exits; a soak under way checkpoints
+    first (simulation.py takes the signal while it soaks)."""
+    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
     engine = None
     for line in sys.stdin:
         request = json.loads(line)

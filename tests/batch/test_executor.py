@@ -83,10 +83,14 @@ def test_a_run_on_the_cluster_equals_the_serial_run_bit_for_bit(serial, cluster_
     assert timings["runs"]["tiny"]["wall_s"] > 0 and timings["invocations"][-1]["runs_executed"] == 1
 
 
-def test_a_workers_later_run_of_one_shape_takes_the_earlier_runs_engine_bit_for_bit(serial, tmp_path):
+def test_a_workers_later_run_of_one_shape_takes_the_earlier_runs_engine_bit_for_bit(serial, tmp_path,
+                                                                                     monkeypatch):
     """One worker, two runs of one shape: the longer runs first (longest first), the
     second in the same run server on its engine (engine.Engine.take_case), and still
-    equals the serial run bit for bit."""
+    equals the serial run bit for bit.  The server, ended with its worker, leaves its
+    kernels in the kernel cache for the next call."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("TAICHI_DEM_CACHE", str(cache))
     out = tmp_path / "batch"
     longer = tiny_run(out, "longer", extra=("time.soak=0.8", "seed=4"))
     outcomes = execute([tiny_run(out, "tiny"), longer], out, ClusterOptions(jobs=1), echo=lambda m: None)
@@ -95,6 +99,7 @@ def test_a_workers_later_run_of_one_shape_takes_the_earlier_runs_engine_bit_for_
     assert taken not in (out / "longer" / "run.log").read_text()
     assert taken in (out / "tiny" / "run.log").read_text()
     assert_bitwise_equal(serial, out / "tiny")
+    _wait_for(lambda: len(list(cache.glob("*.tic"))) > 10, "the server's kernels in the cache", 60.0)
 
 
 def test_complete_runs_are_skipped_and_never_silently_replaced(cluster_out):
