@@ -180,8 +180,9 @@ def write_doc(data: dict, path: Path = DOC) -> None:
         "Taichi keys a compiled kernel by its IR, which names the fields it reads by their number in the "
         "process and their shapes, so a kernel compiled for one engine serves a later process that builds a "
         "case of the same shape (`taichi-dem warm-cache`, a second run of a case, another case of that shape: "
-        "docs/case-file.md, \"Which entries compile kernels\") but not a second engine in the same process: the "
-        "test suite, which builds hundreds of engines, compiles quick kernels for that reason "
+        "docs/case-file.md, \"Which entries compile kernels\") but not a second engine in the same process: a "
+        "batch's run server keeps one engine and gives it to the next run of its shape instead "
+        "(docs/cluster.md), and the test suite, which builds hundreds of engines, compiles quick kernels "
         "(tests/conftest.py), and tests/test_compile_modes.py checks that they agree with the optimised ones "
         "to round-off.\n")
     print(f"wrote {path}")

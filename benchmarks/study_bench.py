@@ -19,6 +19,11 @@ Two runs share the machine at a time, and which two differs from call to call: o
 per code does not resolve a tenth of the soaking loops' sum (docs/notes/2026-12-21-shared-kernels.md).
 `--repeats N` makes N calls per code, alternating the codes (this checkout first in odd
 repeats, last in even ones), and gives each repeat's ratio and their median;
+`--side-by-side` runs a repeat's calls at the same time instead, each on `--jobs`
+workers (1 on a 2-core machine: one core each), so that the host's changes of speed,
+which on a shared VM reach 1.3-1.5x within minutes, hit both codes alike; each call's
+wall time is then about its runs' sum, and the ratio of the runs' sums estimates the
+ratio of the `--jobs 2` calls, whose wall time the sum over two workers sets.
 `--group` and `--soak` time a part of the study (each checkout's own case files, with
 `time.soak` set), short enough to repeat; such a call prints its comparison and saves
 it in benchmarks/results/study_part.json, leaving this page to the whole study.
@@ -106,21 +111,34 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int, groups=(), soak
 
 
 def measure(seeds: int, jobs: int, baselines: list[Path], repeats: int = 1, groups=(),
-            soak: float | None = None) -> dict:
+            soak: float | None = None, side_by_side: bool = False) -> dict:
+    """The rows of every call; ``side_by_side``: a repeat's calls run at the same time
+    (each on its ``jobs`` workers), so that a change of the machine's speed hits them
+    alike, where one after the other it may not."""
+    from concurrent.futures import ThreadPoolExecutor
+
     rows = []
     codes = list(enumerate([("this checkout", ROOT)] + [("baseline", b) for b in baselines]))
     with tempfile.TemporaryDirectory() as tmp:
         for repeat in range(1, repeats + 1):
-            for code, (label, checkout) in (codes if repeat % 2 else codes[::-1]):
+            def call(code, label, checkout):
                 work = Path(tmp) / f"{repeat}-{code}"
                 work.mkdir()
-                rows.append({"label": label, "code": code, "repeat": repeat,
-                             **reproduce(checkout, work, seeds, jobs, groups, soak)})
-                print(rows[-1], flush=True)
+                row = {"label": label, "code": code, "repeat": repeat,
+                       **reproduce(checkout, work, seeds, jobs, groups, soak)}
+                print(row, flush=True)
+                return row
+
+            order = codes if repeat % 2 else codes[::-1]
+            if side_by_side:
+                with ThreadPoolExecutor(len(order)) as pool:
+                    rows += list(pool.map(lambda c: call(c[0], *c[1]), order))
+            else:
+                rows += [call(code, *code_of) for code, code_of in order]
     from taichi_dem.commands.bench import machine  # one description of the machine
 
     return {"machine": machine(), "seeds": seeds, "jobs": jobs, "repeats": repeats, "groups": list(groups),
-            "soak": soak, "rows": rows}
+            "soak": soak, "side_by_side": side_by_side, "rows": rows}
 
 
 def _compared(base: dict, ours: dict) -> bool:
@@ -185,8 +203,9 @@ def write_doc(data: dict, path: Path = DOC) -> None:
         "(benchmarks/results/study.json; `--from-json` rewrites this page from it). "
         + " ".join(__doc__.split("\n\n")[1].split()) + "\n\n" + _unwrapped(__doc__.split("\n\n")[2]) + "\n\n"
         + " ".join(__doc__.split("\n\n")[3].split()) + "\n\n"
-        f"Machine: {data['machine']}; {data['seeds']} seed(s) per case, {data['jobs']} runs at a time; "
-        f"{_scope(data)}.\n\n"
+        f"Machine: {data['machine']}; {data['seeds']} seed(s) per case, {data['jobs']} runs at a time per call"
+        + ("; the calls of a repeat side by side (`--side-by-side`), at the same time" if data.get("side_by_side")
+           else "") + f"; {_scope(data)}.\n\n"
         + "\n".join(table) + "\n\n" + "\n".join(lines) + ("\n" if lines else "")
         + "\nThe kernels are compiled per shape of case, not per case (docs/case-file.md, \"Which entries "
         "compile kernels\").\n")
@@ -209,13 +228,16 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=1, help="calls per code, the codes alternating")
     ap.add_argument("--group", action="append", default=[], help="a case group only (repeatable; default all)")
     ap.add_argument("--soak", type=float, help="soaking time of every case (s; default the case files')")
+    ap.add_argument("--side-by-side", action="store_true",
+                    help="run the codes' calls of a repeat at the same time (give --jobs so that their workers "
+                         "together fill the cores, e.g. --jobs 1 on two cores)")
     ap.add_argument("--from-json", action="store_true", help="rewrite the page from the saved results")
     args = ap.parse_args(argv)
     if args.from_json:
         data = json.loads(RESULTS.read_text())
     else:
         data = measure(args.seeds, args.jobs, [b.resolve() for b in args.baseline], args.repeats, args.group,
-                       args.soak)
+                       args.soak, args.side_by_side)
         if args.group or args.soak is not None:  # a part of the study: not the page's whole study
             PART_RESULTS.write_text(json.dumps(data, indent=2))
             print(f"{_scope(data)}:\n" + "\n".join(comparisons(data["rows"])) + f"\nsaved {PART_RESULTS}")

@@ -1,34 +1,43 @@
 """One run as one Dask task: :func:`run_task` runs on a worker.
 
-The task starts a fresh process, ``python -m taichi_dem.batch.task --case ... --out
-...``, rather than running the case inside the worker:
+The task hands its run to the worker's **run server** (:class:`RunServer`): a process
+of its own, ``python -m taichi_dem.batch.task --serve``, that runs one request after
+another, each with its console output in the run's log, rather than running the case
+inside the worker:
 
 * Taichi initialises once per process (arch, precision and thread count fixed at
-  ``ti.init``), so a worker could run cases one after another in its own process only
-  while they agree on these; a fresh process honours each case's
-  ``execution.precision`` and runs on exactly ``threads`` threads;
-* every ``Simulation`` allocates fields that Taichi does not hand back until its
-  process ends, so a long-lived worker would grow with each run;
-* a crash inside Taichi ends that run's process, not the worker.
+  ``ti.init``), so a server serves one arch, thread count and precision; a task
+  needing others ends the idle server and starts one of its own;
+* a run on a server whose previous run was of the same shape takes that run's engine
+  (:meth:`taichi_dem.engine.Engine.take_case`: every field zeroed, the case's numbers
+  written), so it compiles and loads no kernel and imports nothing again: some
+  seconds a run (``benchmarks/run_isolation.py``); a run of another shape closes the
+  old engine and builds its own, so a server holds one engine's fields at a time;
+* signal handling needs a process's main thread, which a worker's task thread is not;
+  a crash inside Taichi ends the server's process, not the worker.
 
-The price is the start of a Python process per run (docs/cluster.md gives the measured
-figure; ``benchmarks/run_isolation.py`` measures it).  Where the batch's runs fill
-their host's cores (``draw_in_worker``), the process does not draw: once it has ended
-with a complete run, the task draws its renders and plots in the worker's own process
+A server lives while its runs complete: after a run that did not (stopped, failed)
+it ends with that run's exit status, so a run's process ends when its run ends other
+than complete, as the resume rules below need.  Where the batch's runs fill their
+host's cores (``draw_in_worker``), the server does not draw: once a run is complete,
+the task draws its renders and plots in the worker's own process
 (:func:`draw_in_worker`), which keeps VTK and matplotlib imported from one run to the
-next.  The child stops with the worker
-that started it: the kernel sends it SIGTERM when its parent dies (``PR_SET_PDEATHSIG``
-on Linux; a watchdog thread does the same when its parent changes), on which a soaking
-run writes its checkpoint and ends "interrupted" (a run still preparing its bed ends at
-once), so the rerun Dask schedules elsewhere is the only one writing.
+next.  The server stops with the worker that started it: the kernel sends it SIGTERM
+when its parent dies (``PR_SET_PDEATHSIG`` on Linux; a watchdog thread does the same
+when its parent changes), on which a soaking run writes its checkpoint and ends
+"interrupted" (a run still preparing its bed ends at once) and an idle server exits
+(writing the kernels it compiled into Taichi's offline cache), so the rerun Dask
+schedules elsewhere is the only one writing.  ``python -m taichi_dem.batch.task
+--case ...`` (:func:`child_command`) runs one request in a process of its own.
 
 The run is written into a fresh staging folder ``OUT/.staging/<name>.<token>/run``
-beside an ``attempt.json`` (worker, host, process ids), and moved into its run folder
-with one ``rename`` when the child exits (and the worker has drawn it; a drawing that
-fails is a warning in the run's log, the run complete): a run folder is either absent
-or holds one attempt's whole output, and a complete run folder found there at that
-moment is never replaced.  A child killed or stopped by a signal raises :class:`RunInterrupted`, so
-Dask's ``retries`` run it again; a child that fails on its own (a case error, an
+beside an ``attempt.json`` (worker, host, process ids: ``child_pid`` is the server's),
+and moved into its run folder with one ``rename`` when the server has replied (and the
+worker has drawn it; a drawing that fails is a warning in the run's log, the run
+complete): a run folder is either absent or holds one attempt's whole output, and a
+complete run folder found there at that moment is never replaced.  A run whose server
+is killed or stopped by a signal raises :class:`RunInterrupted`, so Dask's
+``retries`` run it again; a run that fails on its own (a case error, an
 unstable bed) is a failed run, reported and not retried: it would fail the same way.
 
 **Resuming.** An attempt that ended with a checkpoint (``checkpoint.npz``: its soak
