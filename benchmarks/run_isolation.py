@@ -57,18 +57,22 @@ def fresh_run(req: dict, out: Path) -> tuple[float, float]:
 
 def server_runs(plan: list[tuple[dict, Path]]) -> list[tuple[float, float]]:
     """Each (request, folder) of ``plan`` on one new run server, in order."""
-    from taichi_dem.batch.task import RunServer
+    from taichi_dem.batch.task import RunServer, server_key, server_request
+    from taichi_dem.batch.timings import package_source_hash
 
-    server = RunServer("cpu", 1, "f32")
+    key = server_key("cpu", 1, "f32", package_source_hash())
+    RunServer.end_idle()
     times = []
     try:
         for req, out in plan:
+            log = out.with_suffix(".log")
             started = time.perf_counter()
-            if server.run(req, out, False, out.with_suffix(".log")) != 0:
-                raise RuntimeError(f"the run into {out} failed; see {out.with_suffix('.log')}")
+            rc, _ = RunServer.run_request(key, server_request(req, out, False, log))
+            if rc != 0:
+                raise RuntimeError(f"the run into {out} failed; see {log}")
             times.append((time.perf_counter() - started, soak_seconds(out)))
     finally:
-        server.end(wait=True)
+        RunServer.end_idle()
     return times
 
 

@@ -91,15 +91,13 @@ def grid_settings(case: Case, capacity: int | None = None) -> tuple:
 
 @ti.data_oriented
 class Engine:
-    """Owns the device state and the step for one case."""
+    """Owns the device state and the step for one case at a time (take_case gives it
+    another case of its shape)."""
 
     def __init__(self, case: Case, count: int, capacity: int | None = None, arch: str = "cpu", workers: int = 0):
-        # by the threads of the pool this process runs (a thread count asked for after
-        # Taichi started would not change it)
-        threads = cpu_threads()
         self.arch = arch
-        self.mode = choose_mode(case, count, arch, threads)
-        self.workers = team_size(case, self.mode, arch, threads, wanted=workers)
+        self.shape = self.shape_for(case, count, capacity, arch, workers)
+        _, self.mode, self.workers = self.shape[:3]
         self.fields = FieldAllocator()
         self.state = ParticleState(count, self.fields, slots=sphere_slots(count))
         self.partner_loads = PartnerLoads(self.state, self.workers, self.fields)
@@ -119,7 +117,6 @@ class Engine:
         # the lists' build, most of a shape's compilation, are compiled once.
         self.stepper = launcher(self.step_phases())
         self.fields.finalize()
-        self.shape = self.shape_for(case, count, capacity, arch, workers)
         self._start(case, count, capacity)
 
     def _start(self, case: Case, count: int, capacity: int | None) -> None:
@@ -137,7 +134,9 @@ class Engine:
         """Everything the engine's kernels hold of a case as compile-time: the mode and
         team, the allocated sizes, the contact options, the walls, the species and
         swelling.  Cases of one shape run on one engine (take_case); the rest of a
-        case (its numbers) lives in fields."""
+        case (its numbers) lives in fields.  The mode and team follow the threads of
+        the pool this process runs (a thread count asked for after Taichi started
+        would not change it)."""
         threads = cpu_threads()
         mode = choose_mode(case, count, arch, threads)
         return (arch, mode, team_size(case, mode, arch, threads, wanted=workers), sphere_slots(count),
@@ -145,12 +144,18 @@ class Engine:
                 NeighbourGrid.shape_for(count, *grid_settings(case, capacity)),
                 SwellingLaw.shape_for(case))
 
+    def fits(self, case: Case, count: int, capacity: int | None = None, workers: int = 0) -> bool:
+        """Whether ``case`` is of this engine's shape (take_case would take it)."""
+        return self.shape_for(case, count, capacity, self.arch, workers) == self.shape
+
     def take_case(self, case: Case, count: int, capacity: int | None = None, workers: int = 0) -> bool:
         """Become the engine of another case of this engine's shape (shape_for), as an
         engine built for it would be: every field zero, then the case's numbers;
         its compiled kernels serve unchanged (a new engine compiles or loads them
         again, some seconds a run).  False, and nothing changed, for another shape."""
-        if self.shape_for(case, count, capacity, self.arch, workers) != self.shape:
+        if self.fields.tree is None:
+            raise RuntimeError("this engine was closed: it cannot take another case")
+        if not self.fits(case, count, capacity, workers):
             return False
         self.fields.zero()
         self.contact.configure(case)

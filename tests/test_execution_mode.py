@@ -159,6 +159,7 @@ def test_a_run_counts_its_idle_cores_before_its_drawing_process_starts(tmp_path,
 
     class Simulation:
         def __init__(self, case, **kwargs):
+            self.case = case
             team_size(case, "fused", "cpu", 2, wanted=kwargs.get("workers", 0))  # as its Engine does
             order.append("simulation")
 

@@ -6,25 +6,27 @@ another, each with its console output in the run's log, rather than running the 
 inside the worker:
 
 * Taichi initialises once per process (arch, precision and thread count fixed at
-  ``ti.init``), so a server serves one arch, thread count and precision; a task
-  needing others ends the idle server and starts one of its own;
+  ``ti.init``), so a server serves one key (:func:`server_key`: those, the package
+  sources it imported and the environment that picks its kernels); a task needing
+  another ends the idle servers and starts one of its own;
 * a run on a server whose previous run was of the same shape takes that run's engine
   (:meth:`taichi_dem.engine.Engine.take_case`: every field zeroed, the case's numbers
-  written), so it compiles and loads no kernel and imports nothing again: some
-  seconds a run (``benchmarks/run_isolation.py``); a run of another shape closes the
-  old engine and builds its own, so a server holds one engine's fields at a time;
+  written), so it loads no kernel of the step and imports nothing again: some
+  seconds a run (``benchmarks/run_isolation.py``); a run of another shape is declined
+  and goes to a new server, so a server holds one engine and its kernels;
 * signal handling needs a process's main thread, which a worker's task thread is not;
   a crash inside Taichi ends the server's process, not the worker.
 
-A server lives while its runs complete: after a run that did not (stopped, failed)
-it ends with that run's exit status, so a run's process ends when its run ends other
+A server lives while its runs complete, and at most SERVER_IDLE_S without a request:
+after a run that did not complete (stopped, failed) it ends with that run's exit status, so a run's process ends when its run ends other
 than complete, as the resume rules below need.  Where the batch's runs fill their
 host's cores (``draw_in_worker``), the server does not draw: once a run is complete,
 the task draws its renders and plots in the worker's own process
 (:func:`draw_in_worker`), which keeps VTK and matplotlib imported from one run to the
 next.  The server stops with the worker that started it: the kernel sends it SIGTERM
-when its parent dies (``PR_SET_PDEATHSIG`` on Linux; a watchdog thread does the same
-when its parent changes), on which a soaking run writes its checkpoint and ends
+when the worker thread that started it ends (``PR_SET_PDEATHSIG`` on Linux; a
+watchdog thread does the same when its parent process changes, and an idle server
+ends when its input closes), on which a soaking run writes its checkpoint and ends
 "interrupted" (a run still preparing its bed ends at once) and an idle server exits
 (writing the kernels it compiled into Taichi's offline cache), so the rerun Dask
 schedules elsewhere is the only one writing.  ``python -m taichi_dem.batch.task
@@ -211,11 +213,11 @@ def run_task(request: dict) -> dict:
 
     ``request``: ``key``, ``case_path``, ``overrides`` (list of ``KEY=VALUE``),
     ``folder`` (the run folder), ``staging`` (the staging root, on the same file system),
-    ``log`` (the child's console output), ``threads`` (Taichi CPU threads), ``arch``,
-    ``draw_in_worker`` (the child leaves its renders and plots to this process).
+    ``log`` (the run's console output), ``threads`` (Taichi CPU threads), ``arch``,
+    ``draw_in_worker`` (the server leaves its renders and plots to this process).
     Returns ``key``, ``state`` ("complete" or "failed"), ``message``, ``resumed``
-    (whether it continued an earlier attempt's checkpoint), ``wall_s`` (the child's
-    whole process and this process's drawing of it), ``host``,
+    (whether it continued an earlier attempt's checkpoint), ``wall_s`` (the run on its
+    server, a new server's start included, and this process's drawing of it), ``host``,
     ``worker``, ``worker_pid``, ``child_pid``, ``returncode``, ``load_average``
     (1-minute load samples on the worker's host while the run went) and ``code`` (a
     hash of the package sources the run started from).
@@ -250,16 +252,22 @@ def run_task(request: dict) -> dict:
     loads = []
     if not resumed:
         log_path.write_text("")
-    server = RunServer.take(request.get("arch", "cpu"), request.get("threads"),
-                            expected()["execution"]["precision"])
-    info["child_pid"] = server.pid
-    info["worker"] = _log_event({"event": "started", "key": request["key"], "token": token, "resumed": resumed})
-    _write_json(attempt_dir / "attempt.json", info)
-    rc = server.run(request, staged, resumed, log_path,
-                    waiting=lambda: loads.append(os.getloadavg()[0]) if hasattr(os, "getloadavg") else None)
+    sampled = lambda: loads.append(os.getloadavg()[0]) if hasattr(os, "getloadavg") else None  # noqa: E731
+
+    def on_accepted(pid):
+        info["child_pid"] = pid
+        info["worker"] = _log_event({"event": "started", "key": request["key"], "token": token,
+                                     "resumed": resumed})
+        _write_json(attempt_dir / "attempt.json", info)
+
+    key = server_key(request.get("arch", "cpu"), request.get("threads"), expected()["execution"]["precision"],
+                     info["code"])
+    rc, pid = RunServer.run_request(key, server_request(request, staged, resumed, log_path), on_accepted, sampled)
+    if rc == 0:  # the server lives on, idle: this attempt's run has ended all the same
+        _write_json(attempt_dir / "attempt.json", {**info, "ended": True})
     wall = time.perf_counter() - started
     if rc < 0 or rc in STOPPED_CODES or _run_state(staged) == "interrupted":
-        raise RunInterrupted(f"{request['key']}: its process {server.pid} was "
+        raise RunInterrupted(f"{request['key']}: its process {pid} was "
                              + (f"killed by signal {-rc}" if rc < 0 else f"stopped (exit status {rc})")
                              + f"; log {log_path}")
     result = {**info, "state": "failed", "message": "", "wall_s": wall, "returncode": rc, "load_average": loads}
@@ -413,40 +421,92 @@ def _into_log(path: str):
     return restore
 
 
+SERVER_IDLE_S = 300.0  # an idle server ends after this long (its engine freed, its kernels cached)
+
+
+def server_key(arch: str, threads: int | None, precision: str, code: str) -> tuple:
+    """What a run server is fixed to: Taichi's arch, threads and precision (fixed at
+    ``ti.init``), the package sources it imported (timings.package_source_hash) and
+    the environment that chooses its kernels and their cache."""
+    from ..runtime import CACHE_ENV, COMPILE_ENV
+
+    return (arch, threads, precision, code,
+            tuple(os.environ.get(name, "") for name in (CACHE_ENV, COMPILE_ENV, "TAICHI_DEM_LOG")))
+
+
+def _fits(engine, request: dict) -> bool:
+    """Whether the engine of a server's last run takes the run of ``request``
+    (a case that does not load is left to serve_one, which reports it)."""
+    from ..commands.run import run_workers
+    from ..config import load_case
+
+    try:
+        case = load_case(request["case"], overrides=list(request["overrides"]))
+    except Exception:  # noqa: BLE001 - serve_one reports it in the run's log
+        return True
+    return engine.fits(case, case.particle_count(), workers=run_workers(case, Path(request["out"]),
+                                                                          request["resume"]))
+
+
 def serve(reply_fd: int, arch: str, threads: int | None) -> int:
     """The run server: one request a line on standard input (JSON: serve_one's and
-    ``log``), each run with its output in its log, its exit status replied on
-    ``reply_fd``.  Runs of one shape share one engine (engine.Engine.take_case).  The
-    server ends after a run that did not complete (a stop, an error), with that
-    run's status, and when its input closes.  SIGTERM (its worker's end) ends it as
-    an exit does, so that Taichi writes the kernels it compiled into the offline
-    cache, which it does only when a process exits; a soak under way checkpoints
-    first (simulation.py takes the signal while it soaks)."""
-    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
+    ``log``).  Each is answered on ``reply_fd`` at once, ``accepted`` or ``declined``
+    (a case of another shape than the engine it holds: the server ends, so that
+    another shape's run starts with a fresh process, which holds only its own
+    kernels), then, accepted, run with its output in its log and answered with its
+    exit status.  Runs of one shape share one engine (engine.Engine.take_case).  The
+    server ends after a run that did not complete (a stop, an error), with that run's
+    status, when its input closes, and after SERVER_IDLE_S without a request.
+    SIGTERM (its worker's end) ends it as an exit does, so that Taichi writes the
+    kernels it compiled into the offline cache, which it does only when a process
+    exits; a soak under way checkpoints first (simulation.py takes the signal while
+    it soaks)."""
+    import select
+
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    reply = lambda message: os.write(reply_fd, (json.dumps(message) + "\n").encode())  # noqa: E731
     engine = None
-    for line in sys.stdin:
-        request = json.loads(line)
-        restore = _into_log(request["log"])
-        try:
-            rc, engine = serve_one(request, arch, threads, engine)
-        finally:
-            restore()
-        os.write(reply_fd, (json.dumps({"returncode": rc}) + "\n").encode())
-        if rc != 0:
-            return rc
-    return 0
+    try:
+        while select.select([sys.stdin], [], [], SERVER_IDLE_S)[0]:
+            line = sys.stdin.readline()
+            if not line:
+                break
+            request = json.loads(line)
+            if engine is not None and not _fits(engine, request):
+                reply({"declined": "another shape"})
+                break
+            reply({"accepted": True})
+            restore = _into_log(request["log"])
+            try:
+                rc, engine = serve_one(request, arch, threads, engine)
+            finally:
+                restore()
+            reply({"returncode": rc})
+            if rc != 0:
+                return rc
+        return 0
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # exiting: see _exit_on_sigterm
+
+
+def _exit_on_sigterm(signum, frame):
+    """SIGTERM ends a server as an exit does.  A second one (the watchdog's follows its
+    parent's death signal, and a stopped soak's) is ignored: raised during the exit, it
+    would cut short Taichi's writing of the kernel cache."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    sys.exit(128 + signum)
 
 
 class RunServer:
     """A run server process of this worker (serve), started by the first task that
-    needs one and kept, idle, for the next task of the same arch, threads and
-    precision (which Taichi fixes for a process)."""
+    needs one and kept, idle, for the next task of the same key (server_key)."""
 
     _idle: list = []
     _lock = threading.Lock()
 
-    def __init__(self, arch: str, threads: int | None, precision: str):
-        self.key = (arch, threads, precision)
+    def __init__(self, key: tuple):
+        self.key = key
+        arch, threads = key[:2]
         read, write = os.pipe()
         cmd = [sys.executable, "-m", "taichi_dem.batch.task", "--serve", "--reply-fd", str(write),
                "--parent-pid", str(os.getpid()), "--arch", arch]
@@ -456,54 +516,82 @@ class RunServer:
                                      env={**os.environ, "PYTHONUNBUFFERED": "1"})
         os.close(write)
         self.replies = os.fdopen(read, "rb", buffering=0)
+        self._pending = b""
         self.pid = self.proc.pid
 
     @classmethod
-    def take(cls, arch: str, threads: int | None, precision: str) -> "RunServer":
-        """An idle server of this key (the others end), else a new one."""
-        key = (arch, threads, precision)
+    def take(cls, key: tuple) -> "RunServer":
+        """A live idle server of ``key`` (the idle servers of other keys end), else a new one."""
         with cls._lock:
-            found = None
+            found, kept = None, []
             for server in cls._idle:
-                if found is None and server.key == key and server.proc.poll() is None:
+                if server.key != key or server.proc.poll() is not None:
+                    server.end()
+                elif found is None:
                     found = server
                 else:
-                    server.end()
-            cls._idle = []
-        return found or cls(arch, threads, precision)
+                    kept.append(server)
+            cls._idle = kept
+        return found or cls(key)
 
-    def run(self, request: dict, staged: Path, resume: bool, log: Path, waiting=None) -> int:
-        """Run ``request``'s case into ``staged``, its output appended to ``log``; the
-        exit status (negative: the server was killed by that signal).  ``waiting``:
-        called every LOAD_SAMPLE_S while the run goes.  A server whose run completed
-        goes back to the idle ones; any other ends."""
-        import select
+    @classmethod
+    def end_idle(cls) -> None:
+        """End every idle server (each exits once it reads the end of its input)."""
+        with cls._lock:
+            servers, cls._idle = cls._idle, []
+        for server in servers:
+            server.end(wait=True)
 
+    @classmethod
+    def run_request(cls, key: tuple, line: dict, on_accepted=None, waiting=None) -> tuple[int, int]:
+        """Run ``line`` (server_request) on an idle server of ``key`` or a new one:
+        (exit status, the server's pid); a negative status: the server was killed by
+        that signal.  A server that ended before it took the request, or declined it
+        (another shape), is replaced by a new one, once.  ``on_accepted(pid)``: called
+        when a server has taken it; ``waiting``: every LOAD_SAMPLE_S while it runs.
+        A server whose run completed goes back to the idle ones; any other ends."""
+        server = cls.take(key)
+        for fresh in (False, True):
+            if server.offer(line, waiting):
+                break
+            status = server.end(wait=True)
+            if fresh:
+                return status, server.pid
+            server = cls(key)
+        if on_accepted is not None:
+            on_accepted(server.pid)
+        reply = server._message(waiting)
+        if reply is not None and reply.get("returncode") == 0:
+            with cls._lock:
+                cls._idle.append(server)
+            return 0, server.pid
+        status = server.end(wait=True)
+        return (status if reply is None else reply["returncode"]), server.pid
+
+    def offer(self, line: dict, waiting=None) -> bool:
+        """Send a request; whether the server took it."""
         try:
-            self.proc.stdin.write((json.dumps(server_request(request, staged, resume, log)) + "\n").encode())
+            self.proc.stdin.write((json.dumps(line) + "\n").encode())
             self.proc.stdin.flush()
         except OSError:
-            pass  # the server has ended: its status below
-        reply = b""
-        while not reply.endswith(b"\n"):
+            return False  # the server has ended
+        reply = self._message(waiting)
+        return reply is not None and bool(reply.get("accepted"))
+
+    def _message(self, waiting=None) -> dict | None:
+        """The server's next reply line, or None when it ended first."""
+        import select
+
+        while b"\n" not in self._pending:
             if waiting is not None:
                 waiting()
-            ready, _, _ = select.select([self.replies], [], [], LOAD_SAMPLE_S)
-            if ready:
+            if select.select([self.replies], [], [], LOAD_SAMPLE_S)[0]:
                 chunk = self.replies.read(4096)
                 if not chunk:
-                    break  # the server ended without a reply
-                reply += chunk
-        if reply.endswith(b"\n"):
-            rc = json.loads(reply)["returncode"]
-            if rc == 0:
-                with self._lock:
-                    self._idle.append(self)
-                return 0
-        else:
-            rc = None
-        status = self.end(wait=True)
-        return status if rc is None else rc
+                    return None
+                self._pending += chunk
+        line, self._pending = self._pending.split(b"\n", 1)
+        return json.loads(line)
 
     def end(self, wait: bool = False):
         """Close the server's input (it ends once idle); ``wait``: for its exit status."""

@@ -113,14 +113,19 @@ def run_case(case, out, arch: str = "cpu", threads: int | None = None, progress:
 def simulation_for(case, out, arch: str = "cpu", threads: int | None = None, resume: bool = False, engine=None):
     """The Simulation of a run of ``case`` into ``out`` (``engine``: an earlier
     simulation's, taken over where the case's shape allows: simulation.Simulation)."""
-    from ..checkpoint import written_workers
     from ..simulation import Simulation
 
-    # A resumed run keeps the team it was checkpointed with where the case leaves the
-    # team to the idle cores, whose count may have changed since (a team of another
-    # size sums the pair loads in another order: not bit for bit the same)
-    workers = written_workers(out) if resume and not case.execution.workers else 0
-    return Simulation(case, arch=arch, threads=threads, workers=workers, engine=engine)
+    return Simulation(case, arch=arch, threads=threads, workers=run_workers(case, out, resume), engine=engine)
+
+
+def run_workers(case, out, resume: bool) -> int:
+    """The team a run asks for: a resumed run keeps the team it was checkpointed with
+    where the case leaves the team to the idle cores, whose count may have changed
+    since (a team of another size sums the pair loads in another order: not bit for
+    bit the same); else the case's (0: the idle cores)."""
+    from ..checkpoint import written_workers
+
+    return written_workers(out) if resume and not case.execution.workers else 0
 
 
 def run_simulation(simulation, out, progress: bool | None = None, resume: bool = False, draw: bool = True) -> Path:
