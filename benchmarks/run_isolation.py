@@ -5,8 +5,8 @@ Two beds of one shape (the study's `mixed_sr2` and `mixed_sr3`, `time.soak` cut 
 renders and plots off, one thread, kernels already in a kernel cache of this script's
 own) run in rounds; each round runs
 1. each bed in a fresh process, ``python -m taichi_dem.batch.task --case ...``: Python's
-   and Taichi's start-up, the kernels loaded from the cache, the run (what a task did
-   before run servers);
+   and Taichi's start-up, the kernels loaded from the cache, the run (the run alone in
+   a process, as `child_command` starts it);
 2. both beds twice, alternating, on one run server (``RunServer``, as a task hands it
    its run): the first run of a server loads the kernels, each later one takes the
    engine of the run before (engine.Engine.take_case).
