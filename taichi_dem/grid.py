@@ -87,8 +87,8 @@ class NeighbourGrid:
         self.state = state
         # A list holds up to ``capacity`` pairs (the case's, a field); its allocated
         # entries are that rounded up to a shared size.
-        self.shape = self.shape_for(state.count, capacity, skin_fraction, lower, upper, radii, layout)
-        self.list_entries, self.layout, allocated_buckets = self.shape
+        self.list_entries, self.layout, allocated_buckets = self.shape_for(state.count, capacity, skin_fraction,
+                                                                           lower, upper, radii, layout)
         self.configure(state.count, capacity, skin_fraction, lower, upper, radii, layout)
         self.list_capacity = alloc.field(ti.i32, ())
         self.origin = alloc.vector(3, float, ())

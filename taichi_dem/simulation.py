@@ -63,10 +63,11 @@ class Simulation:
         from .engine import Engine  # Taichi modules load after ti.init
 
         count = self.case.particle_count()
-        self.engine_taken = engine is not None and engine.take_case(self.case, count, workers=workers)
-        if engine is not None and not self.engine_taken:
+        if engine is not None and not engine.take_case(self.case, count, workers=workers):
             engine.close()
-        self.engine = engine if self.engine_taken else Engine(self.case, count, arch=self.arch, workers=workers)
+            engine = None
+        self.engine_taken = engine is not None
+        self.engine = engine or Engine(self.case, count, arch=self.arch, workers=workers)
         self.dt = self.case.time_step()
         self.time = 0.0  # soaking time (s)
         self.step_count = 0  # soaking steps taken

@@ -24,8 +24,7 @@ class SwellingLaw:
     """Per-species swelling parameters and the growth of the current step."""
 
     def __init__(self, case: Case, alloc):
-        self.shape = self.shape_for(case)
-        n, self.active = self.shape
+        n, self.active = self.shape_for(case)
         self.configure(case)
         self.swells = alloc.field(ti.i32, n)  # 1 for the exponential law, 0 for "none"
         self.rate = alloc.field(float, n)

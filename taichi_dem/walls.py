@@ -36,10 +36,9 @@ def wall_planes(box) -> list[tuple[int, int, int, float]]:
 @ti.data_oriented
 class Walls:
     def __init__(self, box, contact, state, alloc, listed: bool = True):
-        self.shape = self.shape_for(box, listed)
         # (slot, axis, inward sign) of each wall the box has; listed: check only the
         # walls listed at the build (contact.skip_far_walls), otherwise every wall every step
-        self.faces, self.listed_only = self.shape
+        self.faces, self.listed_only = self.shape_for(box, listed)
         self.configure(box)
         self.plane = alloc.field(float, len(WALL_NAMES))
         self.contact = contact

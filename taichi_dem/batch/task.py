@@ -55,6 +55,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import select
 import shutil
 import signal
 import socket
@@ -225,8 +226,8 @@ def run_task(request: dict) -> dict:
     from ..config import load_case
     from .timings import package_source_hash
 
-    def expected():
-        return load_case(request["case_path"], overrides=list(request["overrides"])).to_dict()
+    case = load_case(request["case_path"], overrides=list(request["overrides"]))
+    expected = case.to_dict  # the resolved case this run must hold
 
     folder = Path(request["folder"])
     staging = Path(request["staging"])
@@ -260,8 +261,7 @@ def run_task(request: dict) -> dict:
                                      "resumed": resumed})
         _write_json(attempt_dir / "attempt.json", info)
 
-    key = server_key(request.get("arch", "cpu"), request.get("threads"), expected()["execution"]["precision"],
-                     info["code"])
+    key = server_key(request.get("arch", "cpu"), request.get("threads"), case.execution.precision, info["code"])
     rc, pid = RunServer.run_request(key, server_request(request, staged, resumed, log_path), on_accepted, sampled)
     if rc == 0:  # the server lives on, idle: this attempt's run has ended all the same
         _write_json(attempt_dir / "attempt.json", {**info, "ended": True})
@@ -373,15 +373,16 @@ def _die_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
 
 
-def serve_one(request: dict, arch: str, threads: int | None, engine=None) -> tuple[int, object]:
+def serve_one(request: dict, arch: str, threads: int | None, engine=None, case=None) -> tuple[int, object]:
     """Run ``request`` (case, overrides, out, resume, draw) here: (exit status as the
-    run command's, the engine to take the next run of its shape, or None)."""
+    run command's, the engine to take the next run of its shape, or None).  ``case``:
+    the request's case, where already loaded."""
     from ..commands.run import run_simulation, simulation_for
     from ..config import load_case
     from ..errors import Interrupted, UserError
 
     try:
-        case = load_case(request["case"], overrides=list(request["overrides"]))
+        case = case or load_case(request["case"], overrides=list(request["overrides"]))
         out = Path(request["out"])
         simulation = simulation_for(case, out, arch, threads, request["resume"], engine)
         engine = simulation.engine
@@ -434,16 +435,21 @@ def server_key(arch: str, threads: int | None, precision: str, code: str) -> tup
             tuple(os.environ.get(name, "") for name in (CACHE_ENV, COMPILE_ENV, "TAICHI_DEM_LOG")))
 
 
-def _fits(engine, request: dict) -> bool:
-    """Whether the engine of a server's last run takes the run of ``request``
-    (a case that does not load is left to serve_one, which reports it)."""
-    from ..commands.run import run_workers
+def _request_case(request: dict):
+    """The case of ``request``, or None where it does not load (serve_one loads it
+    again and reports why in the run's log)."""
     from ..config import load_case
 
     try:
-        case = load_case(request["case"], overrides=list(request["overrides"]))
-    except Exception:  # noqa: BLE001 - serve_one reports it in the run's log
-        return True
+        return load_case(request["case"], overrides=list(request["overrides"]))
+    except Exception:  # noqa: BLE001 - reported by serve_one
+        return None
+
+
+def _fits(engine, case, request: dict) -> bool:
+    """Whether the engine of a server's last run takes the run of ``request``."""
+    from ..commands.run import run_workers
+
     return engine.fits(case, case.particle_count(), workers=run_workers(case, Path(request["out"]),
                                                                           request["resume"]))
 
@@ -461,8 +467,6 @@ def serve(reply_fd: int, arch: str, threads: int | None) -> int:
     kernels it compiled into the offline cache, which it does only when a process
     exits; a soak under way checkpoints first (simulation.py takes the signal while
     it soaks)."""
-    import select
-
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
     reply = lambda message: os.write(reply_fd, (json.dumps(message) + "\n").encode())  # noqa: E731
     engine = None
@@ -472,13 +476,14 @@ def serve(reply_fd: int, arch: str, threads: int | None) -> int:
             if not line:
                 break
             request = json.loads(line)
-            if engine is not None and not _fits(engine, request):
+            case = _request_case(request)
+            if engine is not None and case is not None and not _fits(engine, case, request):
                 reply({"declined": "another shape"})
                 break
             reply({"accepted": True})
             restore = _into_log(request["log"])
             try:
-                rc, engine = serve_one(request, arch, threads, engine)
+                rc, engine = serve_one(request, arch, threads, engine, case)
             finally:
                 restore()
             reply({"returncode": rc})
@@ -580,8 +585,6 @@ class RunServer:
 
     def _message(self, waiting=None) -> dict | None:
         """The server's next reply line, or None when it ended first."""
-        import select
-
         while b"\n" not in self._pending:
             if waiting is not None:
                 waiting()

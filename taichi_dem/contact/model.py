@@ -63,8 +63,7 @@ class ContactModel:
     prefactors and mu, from the tables above (a wall: R* = r, m* = m)."""
 
     def __init__(self, case: Case, alloc):
-        self.shape = self.shape_for(case)
-        self.store_force, self.clip_normal, tables = self.shape
+        self.store_force, self.clip_normal, tables = self.shape_for(case)
         self.configure(case)
         for name, shape in tables:
             setattr(self, name, alloc.field(float, shape))
