@@ -101,13 +101,16 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int, groups=(), soak
     if not timings.get("invocations"):  # the call died before it recorded itself
         raise RuntimeError(f"{checkout}: reproduce ended without its record:\n{done.stderr[-3000:]}")
     runs = timings["runs"]  # the complete runs
-    soak_s = sum(json.loads((out / key / "run.json").read_text()).get("wall_time", 0.0) for key in runs)
+    per_run = {key: {"wall_s": r["wall_s"],
+                     "soak_s": json.loads((out / key / "run.json").read_text()).get("wall_time", 0.0)}
+               for key, r in runs.items()}
+    soak_s = sum(r["soak_s"] for r in per_run.values())
     call = timings["invocations"][-1]
     return {"checkout": checkout.name, "commit": commit_of(checkout), "wall_s": wall, "runs": len(runs),
             "runs_s": sum(r["wall_s"] for r in runs.values()), "soak_s": soak_s,
             "kernels": len(list(cache.glob("*.tic"))), "load_before": before, "load_after": os.getloadavg()[0],
             "load_mean": call.get("load_average_mean"), "load_max": call.get("load_average_max"),
-            "failed": call.get("runs_failed"), "exit": done.returncode}
+            "failed": call.get("runs_failed"), "exit": done.returncode, "per_run": per_run}
 
 
 def measure(seeds: int, jobs: int, baselines: list[Path], repeats: int = 1, groups=(),
@@ -159,6 +162,27 @@ def _comparison(base: dict, ours: dict) -> str:
             f"{base['soak_s']:.0f} -> {ours['soak_s']:.0f} s ({base['soak_s'] / ours['soak_s']:.2f}x) and the rest "
             f"(start-up, compilation, preparation, outputs, renders, plots) {base['runs_s'] - base['soak_s']:.0f} -> "
             f"{ours['runs_s'] - ours['soak_s']:.0f} s; kernels compiled {base['kernels']} -> {ours['kernels']}")
+
+
+def case_table(rows: list[dict]) -> list[str]:
+    """Per run of the first repeat that has them, each code's wall and soaking time and
+    the first baseline's ratio to this checkout's (rows saved without ``per_run``: none)."""
+    first = [r for r in rows if r.get("per_run") and r.get("repeat", 1) == 1]
+    ours = next((r for r in first if r.get("code") == 0), None)
+    bases = [r for r in first if r.get("code") != 0]
+    if ours is None or not bases:
+        return []
+    base = bases[0]
+    table = [f"| run | this checkout: run / soak (s) | {base['checkout']}: run / soak (s) | ratio of runs / of soaks |",
+             "|---|---|---|---|"]
+    for key in sorted(ours["per_run"], key=lambda k: -base["per_run"].get(k, {"wall_s": 0})["wall_s"]):
+        mine, theirs = ours["per_run"][key], base["per_run"].get(key)
+        if theirs is None:
+            continue
+        table.append(f"| {key} | {mine['wall_s']:.1f} / {mine['soak_s']:.1f} | {theirs['wall_s']:.1f} / "
+                     f"{theirs['soak_s']:.1f} | {theirs['wall_s'] / mine['wall_s']:.2f} / "
+                     f"{theirs['soak_s'] / max(mine['soak_s'], 1e-9):.2f} |")
+    return table
 
 
 def comparisons(rows: list[dict]) -> list[str]:
@@ -240,7 +264,8 @@ def main(argv=None) -> int:
                        args.soak, args.side_by_side)
         if args.group or args.soak is not None:  # a part of the study: not the page's whole study
             PART_RESULTS.write_text(json.dumps(data, indent=2))
-            print(f"{_scope(data)}:\n" + "\n".join(comparisons(data["rows"])) + f"\nsaved {PART_RESULTS}")
+            print(f"{_scope(data)}:\n" + "\n".join(comparisons(data["rows"]) + case_table(data["rows"]))
+                  + f"\nsaved {PART_RESULTS}")
             return 0
         RESULTS.write_text(json.dumps(data, indent=2))
     write_doc(data)

@@ -44,6 +44,16 @@ def close(fig) -> None:
     pyplot().close(fig)
 
 
+def keep_layout(fig) -> None:
+    """No layout engine on ``fig`` from here on, so that a later save keeps the layout
+    the last one made.  Not the "none" engine: matplotlib lays a figure out again,
+    in a draw of its own before each save, for any engine it has, a placeholder too."""
+    import matplotlib
+
+    with matplotlib.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)  # with these rc settings: no engine at all
+
+
 def save_figure(fig, png_path) -> Path:
     """Write ``fig`` as ``png_path`` (200 dpi) and the same name with .pdf, each whole
     or not at all (io/atomic.py: a full disk leaves no cut image), then close it.
@@ -62,7 +72,7 @@ def save_figure(fig, png_path) -> Path:
 
     try:
         write(png_path, dpi=FIGURE_DPI, pil_kwargs=dict(PNG_OPTIONS))
-        fig.set_layout_engine("none")  # the vector copy keeps the PNG's layout
+        keep_layout(fig)
         write(png_path.with_suffix(VECTOR_SUFFIX))
     finally:
         close(fig)

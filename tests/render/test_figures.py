@@ -115,6 +115,37 @@ def test_run_charts_are_200_dpi_pngs_with_a_pdf_beside(bed_run):
         assert_png_and_pdf(png)
 
 
+def test_the_vector_copy_is_drawn_once_in_the_pngs_layout(tmp_path, monkeypatch):
+    """The PDF is not laid out again: one draw of the figure for it, and its axes where
+    the PNG's layout put them, also where the user's matplotlib settings ask for an
+    automatic layout."""
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    plt = figure_files.pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(6.4, 3.0), constrained_layout=True)
+    for ax in axes:
+        ax.plot([0, 1], [0, 1e6], label="a long series name")
+        ax.set_ylabel("a quantity (unit)")
+    figure_files.legend_outside(axes[1])
+    draws = []
+    original = Figure.draw
+    monkeypatch.setattr(Figure, "draw", lambda self, renderer: (draws.append(1), original(self, renderer))[1])
+    laid_out = []
+    original_keep = figure_files.keep_layout
+
+    def keep(figure):
+        laid_out.append([ax.get_position().bounds for ax in figure.axes])
+        draws.clear()
+        original_keep(figure)
+    monkeypatch.setattr(figure_files, "keep_layout", keep)
+    with matplotlib.rc_context({"figure.autolayout": True}):
+        figure_files.save_figure(fig, tmp_path / "chart.png")
+    assert len(draws) == 1
+    assert [ax.get_position().bounds for ax in fig.axes] == laid_out[0]
+    assert_png_and_pdf(tmp_path / "chart.png")
+
+
 def test_comparison_of_six_runs_keeps_its_legend_off_the_curves(tmp_path, kept_figures):
     frames = [(float(t), random_bed(20, seed=t)) for t in range(3)]
     runs = [write_run_folder(tmp_path / f"run{k}", frames, case_name=f"case{k}") for k in range(6)]
