@@ -58,7 +58,7 @@ def save_figure(fig, png_path) -> Path:
     """Write ``fig`` as ``png_path`` (200 dpi) and the same name with .pdf, each whole
     or not at all (io/atomic.py: a full disk leaves no cut image), then close it.
     The figure is laid out once, for the PNG (a constrained layout costs as much as
-    the drawing)."""
+    the drawing), and the PDF drawn once in that layout (keep_layout)."""
     import io
 
     from ..io.atomic import write_file
