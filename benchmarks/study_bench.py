@@ -13,7 +13,9 @@ ratio is the baseline's wall time over this checkout's.
   wall times (timings.json: each on one core, process start to end), and of their
   soaking loops alone (each run.json's `wall_time`);
 - kernels: the files the call left in the kernel cache (one per compiled kernel);
-- load: the 1-minute load average before and after, and its mean over the runs.
+- load: the 1-minute load average before and after, and its mean over the runs;
+- per run (the last table): each run's wall and soaking time in both codes and their
+  ratio, medians over the repeats, so that the cases that gain less show.
 
 Two runs share the machine at a time, and which two differs from call to call: one call
 per code does not resolve a tenth of the soaking loops' sum (docs/notes/2026-12-21-shared-kernels.md).
@@ -165,23 +167,30 @@ def _comparison(base: dict, ours: dict) -> str:
 
 
 def case_table(rows: list[dict]) -> list[str]:
-    """Per run of the first repeat that has them, each code's wall and soaking time and
-    the first baseline's ratio to this checkout's (rows saved without ``per_run``: none)."""
-    first = [r for r in rows if r.get("per_run") and r.get("repeat", 1) == 1]
-    ours = next((r for r in first if r.get("code") == 0), None)
-    bases = [r for r in first if r.get("code") != 0]
-    if ours is None or not bases:
+    """Per run, over the repeats whose rows keep their runs (``per_run``), the medians
+    of this checkout's and the first baseline's run and soaking times and of their
+    ratios (baseline over this checkout), slowest baseline run first; a run one code
+    did not make (docs/study.md: a case that is another's simulation) is left out."""
+    kept = {(r.get("code"), r.get("repeat", 1)): r for r in rows if r.get("per_run")}
+    repeats = sorted(rep for code, rep in kept if code == 0 and (1, rep) in kept)
+    if not repeats:
         return []
-    base = bases[0]
-    table = [f"| run | this checkout: run / soak (s) | {base['checkout']}: run / soak (s) | ratio of runs / of soaks |",
+    pairs = [(kept[(0, rep)]["per_run"], kept[(1, rep)]["per_run"]) for rep in repeats]
+    med = statistics.median
+    keys = [k for k in pairs[0][0] if all(k in mine and k in theirs for mine, theirs in pairs)]
+    keys.sort(key=lambda k: -med(theirs[k]["wall_s"] for _, theirs in pairs))
+    name = kept[(1, repeats[0])]["checkout"]
+    table = [f"Per run, medians over the repeat(s) {', '.join(map(str, repeats))}:", "",
+             f"| run | this checkout: run / soak (s) | {name}: run / soak (s) | ratio of runs / of soaks |",
              "|---|---|---|---|"]
-    for key in sorted(ours["per_run"], key=lambda k: -base["per_run"].get(k, {"wall_s": 0})["wall_s"]):
-        mine, theirs = ours["per_run"][key], base["per_run"].get(key)
-        if theirs is None:
-            continue
-        table.append(f"| {key} | {mine['wall_s']:.1f} / {mine['soak_s']:.1f} | {theirs['wall_s']:.1f} / "
-                     f"{theirs['soak_s']:.1f} | {theirs['wall_s'] / mine['wall_s']:.2f} / "
-                     f"{theirs['soak_s'] / max(mine['soak_s'], 1e-9):.2f} |")
+    for key in keys:
+        def of(which, field):
+            return med(pair[which][key][field] for pair in pairs)
+
+        run_ratio = med(theirs[key]["wall_s"] / mine[key]["wall_s"] for mine, theirs in pairs)
+        soak_ratio = med(theirs[key]["soak_s"] / max(mine[key]["soak_s"], 1e-9) for mine, theirs in pairs)
+        table.append(f"| {key} | {of(0, 'wall_s'):.1f} / {of(0, 'soak_s'):.1f} | {of(1, 'wall_s'):.1f} / "
+                     f"{of(1, 'soak_s'):.1f} | {run_ratio:.2f} / {soak_ratio:.2f} |")
     return table
 
 
@@ -221,6 +230,7 @@ def write_doc(data: dict, path: Path = DOC) -> None:
                      f"{r['runs_s']:.0f} | {r['soak_s']:.0f} | {r['kernels']} | "
                      f"{r['load_before']:.2f} / {r['load_after']:.2f} | {r['load_mean']:.2f} / {r['load_max']:.2f} |")
     lines = comparisons(rows)
+    runs = case_table(rows)
     path.write_text(
         "## The study, whole\n\n"
         "Regenerate with `python benchmarks/study_bench.py [--seeds 1] [--jobs 2] [--baseline CHECKOUT ...]` "
@@ -231,6 +241,7 @@ def write_doc(data: dict, path: Path = DOC) -> None:
         + ("; the calls of a repeat side by side (`--side-by-side`), at the same time" if data.get("side_by_side")
            else "") + f"; {_scope(data)}.\n\n"
         + "\n".join(table) + "\n\n" + "\n".join(lines) + ("\n" if lines else "")
+        + ("\n" + "\n".join(runs) + "\n" if runs else "")
         + "\nThe kernels are compiled per shape of case, not per case (docs/case-file.md, \"Which entries "
         "compile kernels\").\n")
     print(f"wrote {path}")
@@ -264,7 +275,7 @@ def main(argv=None) -> int:
                        args.soak, args.side_by_side)
         if args.group or args.soak is not None:  # a part of the study: not the page's whole study
             PART_RESULTS.write_text(json.dumps(data, indent=2))
-            print(f"{_scope(data)}:\n" + "\n".join(comparisons(data["rows"]) + case_table(data["rows"]))
+            print(f"{_scope(data)}:\n" + "\n".join(comparisons(data["rows"]) + [""] + case_table(data["rows"]))
                   + f"\nsaved {PART_RESULTS}")
             return 0
         RESULTS.write_text(json.dumps(data, indent=2))
