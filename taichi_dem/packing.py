@@ -38,50 +38,55 @@ def random_positions(radii: np.ndarray, lower, upper, rng: np.random.Generator,
     radii = np.asarray(radii, float)
     r_max = float(max(radii.max(), existing_r.max() if existing_r is not None and len(existing_r) else 0.0))
     cell = 2.0 * r_max
+    # Python floats, not numpy scalars, in the loop over candidates: the same IEEE
+    # double operations in the same order (the same bed for a seed), a few times
+    # faster than numpy's per-call overhead on 3-vectors.
+    x0, y0, z0 = (float(v) for v in lower)
     buckets: dict[tuple[int, int, int], list[int]] = {}
-    placed_x: list[np.ndarray] = []
-    placed_r: list[float] = []
+    placed: list[tuple[float, float, float, float]] = []  # x, y, z, r
 
-    def key(p):
-        return tuple(np.floor((p - lower) / cell).astype(int))
+    def key(x, y, z):
+        return math.floor((x - x0) / cell), math.floor((y - y0) / cell), math.floor((z - z0) / cell)
 
-    def add(p, r):
-        placed_x.append(p)
-        placed_r.append(r)
-        buckets.setdefault(key(p), []).append(len(placed_x) - 1)
+    def add(x, y, z, r):
+        placed.append((x, y, z, r))
+        buckets.setdefault(key(x, y, z), []).append(len(placed) - 1)
 
     if existing_x is not None:
-        for p, r in zip(existing_x, existing_r):
-            add(np.asarray(p, float), float(r))
-    first_new = len(placed_x)
+        for q, r in zip(np.asarray(existing_x, float), existing_r):
+            add(float(q[0]), float(q[1]), float(q[2]), float(r))
+    first_new = len(placed)
     order = np.argsort(-radii, kind="stable")
     out = np.zeros((len(radii), 3))
     offsets = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)]
     for idx in order:
-        r = radii[idx]
+        r = float(radii[idx])
         lo, hi = lower + r, upper - r
         if np.any(hi < lo):
             raise UserError(f"a sphere of radius {r:g} m does not fit in the generation region; enlarge the box")
+        (lx, ly, lz), (sx, sy, sz) = lo.tolist(), (hi - lo).tolist()
         for _attempt in range(MAX_ATTEMPTS_PER_SPHERE):
-            p = lo + rng.random(3) * (hi - lo)
-            k = key(p)
+            ux, uy, uz = rng.random(3).tolist()
+            x, y, z = lx + ux * sx, ly + uy * sy, lz + uz * sz
+            kx, ky, kz = key(x, y, z)
             clear = True
             for dx, dy, dz in offsets:
-                for j in buckets.get((k[0] + dx, k[1] + dy, k[2] + dz), ()):
-                    reach = r + placed_r[j]
-                    d = p - placed_x[j]
-                    if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < reach * reach:
+                for j in buckets.get((kx + dx, ky + dy, kz + dz), ()):
+                    px, py, pz, pr = placed[j]
+                    reach = r + pr
+                    ex, ey, ez = x - px, y - py, z - pz
+                    if ex * ex + ey * ey + ez * ez < reach * reach:
                         clear = False
                         break
                 if not clear:
                     break
             if clear:
-                add(p, r)
-                out[idx] = p
+                add(x, y, z, r)
+                out[idx] = (x, y, z)
                 break
         else:
             raise UserError(
-                f"could not place sphere {len(placed_x) - first_new + 1} of {len(radii)} without overlap in the "
+                f"could not place sphere {len(placed) - first_new + 1} of {len(radii)} without overlap in the "
                 f"generation region {lower.tolist()} to {upper.tolist()}; lower "
                 "preparation.generation_solid_fraction or enlarge the box")
     return out

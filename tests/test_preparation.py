@@ -16,6 +16,41 @@ def test_random_positions_do_not_overlap_and_stay_inside():
     assert np.all(x - radii[:, None] >= 0) and np.all(x + radii[:, None] <= 0.03)
 
 
+def brute_force_positions(radii, lower, upper, rng, existing_x, existing_r):
+    """Random sequential addition as random_positions defines it (largest first, a
+    uniform draw per attempt, rejected on overlap), each draw tested against every
+    placed sphere at once with numpy instead of through a cell grid."""
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    placed_x, placed_r = [np.asarray(existing_x, float).reshape(-1, 3)], [np.asarray(existing_r, float)]
+    out = np.zeros((len(radii), 3))
+    for idx in np.argsort(-radii, kind="stable"):
+        r = radii[idx]
+        lo, hi = lower + r, upper - r
+        while True:
+            p = lo + rng.random(3) * (hi - lo)
+            x, radius = np.concatenate(placed_x), np.concatenate(placed_r)
+            d = p - x
+            if not np.any(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2] < (r + radius) ** 2):
+                break
+        placed_x.append(p[None])
+        placed_r.append(np.array([r]))
+        out[idx] = p
+    return out
+
+
+def test_random_positions_are_the_brute_force_draws_bit_for_bit():
+    """The cell grid finds every sphere a draw could overlap, and the draws and
+    overlap tests are the definition's (the same bed for a seed): beside spheres
+    already placed, two sizes, the largest filling a cell's reach."""
+    radii = np.random.default_rng(5).permutation(np.concatenate([np.full(300, 1e-3), np.full(40, 2.5e-3)]))
+    existing_x = random_positions(np.full(20, 3e-3), [0, 0, 0], [0.03, 0.03, 0.02], np.random.default_rng(6))
+    args = (radii, [0, 0, 0.004], [0.03, 0.03, 0.04])
+    ours, reference = np.random.default_rng(7), np.random.default_rng(7)
+    x = random_positions(*args, ours, existing_x=existing_x, existing_r=np.full(20, 3e-3))
+    np.testing.assert_array_equal(x, brute_force_positions(*args, reference, existing_x, np.full(20, 3e-3)))
+    assert ours.random() == reference.random()  # as many draws taken
+
+
 @pytest.mark.slow  # two preparations of a bed; determinism is also checked bitwise in tests/batch and test_checkpoint
 def test_same_seed_same_bed_and_bed_at_rest():
     case = taichi_dem.load_case(generated_case())
