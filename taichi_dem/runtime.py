@@ -27,7 +27,11 @@ ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal")
 PRECISIONS = ("f64", "f32")
 CACHE_ENV = "TAICHI_DEM_CACHE"
 # How hard Taichi optimises the kernels it compiles: "optimised" (the default) runs
-# its advanced IR passes; "quick" skips them, so that a kernel compiles several times
+# its advanced IR passes, less its control-flow-graph pass (``cfg_optimization``,
+# store forwarding and dead stores over the kernel's flow graph, which LLVM's own
+# passes redo): that pass took half of the step's compilation and changed no bit of a
+# run nor its speed measurably (docs/notes/2026-12-21-compile-without-cfg-pass.md);
+# "quick" skips them all, so that a kernel compiles several times
 # faster and steps somewhat slower (BENCHMARKS.md, "Start-up and compilation").  The
 # test suite compiles a kernel per engine it builds and runs each briefly, so it
 # sets "quick"; its subprocesses inherit the variable.
@@ -77,7 +81,7 @@ def ensure_taichi(arch: str = "cpu", debug: bool = False, threads: int | None = 
     kwargs = dict(default_fp=getattr(ti, precision), default_ip=ti.i32, debug=debug,
                   log_level=os.environ.get("TAICHI_DEM_LOG", "warn"),
                   offline_cache=True, offline_cache_file_path=str(kernel_cache_dir()),
-                  advanced_optimization=compile_mode() == "optimised")
+                  advanced_optimization=compile_mode() == "optimised", cfg_optimization=False)
     if threads is not None and arch == "cpu":
         kwargs["cpu_max_num_threads"] = int(threads)
     kernel_source.remember()

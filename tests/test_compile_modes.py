@@ -11,6 +11,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 import tomli_w
 
 import taichi_dem
@@ -31,18 +32,48 @@ np.savez({out!r}, mode=compile_mode(), **state)
 """
 
 
+def soaked_in_a_process(tmp_path, case_path, name, prelude=""):
+    """The state after STEPS optimised steps of ``case_path`` in a process of its own
+    whose script starts with ``prelude``."""
+    out = tmp_path / f"{name}.npz"
+    script = prelude + SOAK_IN_A_PROCESS.format(tests=os.path.dirname(__file__), case=str(case_path), steps=STEPS,
+                                                out=str(out))
+    done = subprocess.run([sys.executable, "-c", script], env={**os.environ, COMPILE_ENV: "optimised"},
+                          capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    state = dict(np.load(out))
+    assert str(state.pop("mode")) == "optimised"
+    return state
+
+
+WITH_CFG_PASS = """
+import taichi as ti
+_init = ti.init
+ti.init = lambda *args, **kwargs: _init(*args, **{**kwargs, "cfg_optimization": True})
+"""
+
+
+@pytest.mark.slow  # two processes compile the optimised step (about a minute)
+def test_optimised_kernels_without_the_cfg_pass_step_bit_for_bit_as_with_it(tmp_path):
+    """runtime.ensure_taichi leaves out Taichi's control-flow-graph pass, which only
+    forwards stores and drops dead ones: the fused and the team step soak the swelling
+    bed to the same bits with the pass as without."""
+    for mode, workers in (("fused", 1), ("fused", 2)):
+        path = tmp_path / f"{mode}{workers}.toml"
+        path.write_text(tomli_w.dumps(swelling_bed(mode, "dense", workers=workers)))
+        without = soaked_in_a_process(tmp_path, path, f"without{workers}")
+        with_pass = soaked_in_a_process(tmp_path, path, f"with{workers}", WITH_CFG_PASS)
+        assert int(without["rebuilds"]) > 20
+        for key in with_pass:
+            np.testing.assert_array_equal(without[key], with_pass[key], err_msg=f"{mode} x {workers}: {key}")
+
+
 def test_quick_kernels_agree_with_optimised_ones_to_round_off(tmp_path):
     assert compile_mode() == "quick"
     case = swelling_bed("fused", "dense", workers=1)
     path = tmp_path / "paths.toml"
     path.write_text(tomli_w.dumps(case))
-    script = SOAK_IN_A_PROCESS.format(tests=os.path.dirname(__file__), case=str(path), steps=STEPS,
-                                      out=str(tmp_path / "optimised.npz"))
-    done = subprocess.run([sys.executable, "-c", script], env={**os.environ, COMPILE_ENV: "optimised"},
-                          capture_output=True, text=True, timeout=900)
-    assert done.returncode == 0, done.stderr[-3000:]
-    optimised = dict(np.load(tmp_path / "optimised.npz"))
-    assert str(optimised.pop("mode")) == "optimised"
+    optimised = soaked_in_a_process(tmp_path, path, "optimised")
 
     sim = taichi_dem.Simulation(taichi_dem.load_case(str(path)))
     sim.step(STEPS)
