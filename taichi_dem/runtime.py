@@ -31,8 +31,8 @@ CACHE_ENV = "TAICHI_DEM_CACHE"
 # store forwarding and dead stores over the kernel's flow graph, which LLVM's own
 # passes redo): that pass took half of the step's compilation and changed no bit of a
 # run nor its speed measurably (docs/notes/2026-12-21-compile-without-cfg-pass.md);
-# "quick" skips them all, so that a kernel compiles several times
-# faster and steps somewhat slower (BENCHMARKS.md, "Start-up and compilation").  The
+# "quick" skips them all, so that a kernel compiles about twice as fast and
+# steps somewhat slower (BENCHMARKS.md, "Start-up and compilation").  The
 # test suite compiles a kernel per engine it builds and runs each briefly, so it
 # sets "quick"; its subprocesses inherit the variable.
 COMPILE_ENV = "TAICHI_DEM_COMPILE"
