@@ -15,7 +15,9 @@ ratio is the baseline's wall time over this checkout's.
 - kernels: the files the call left in the kernel cache (one per compiled kernel);
 - load: the 1-minute load average before and after, and its mean over the runs;
 - per run (the last table): each run's wall and soaking time in both codes and their
-  ratio, medians over the repeats, so that the cases that gain less show.
+  ratio, medians over the repeats, so that the cases that gain less show (a case's
+  two runs are made at different times even side by side, so a drift of the host's
+  speed enters a run's ratio where it leaves the whole calls' alone).
 
 Two runs share the machine at a time, and which two differs from call to call: one call
 per code does not resolve a tenth of the soaking loops' sum (docs/notes/2026-12-21-shared-kernels.md).
