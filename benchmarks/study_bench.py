@@ -179,20 +179,23 @@ def case_table(rows: list[dict]) -> list[str]:
         return []
     pairs = [(kept[(0, rep)]["per_run"], kept[(1, rep)]["per_run"]) for rep in repeats]
     med = statistics.median
+
+    def of(which, key, field):  # which: 0 this checkout, 1 the baseline
+        return med(pair[which][key][field] for pair in pairs)
+
+    def ratio(key, field):
+        return med(theirs[key][field] / max(mine[key][field], 1e-9) for mine, theirs in pairs)
+
     keys = [k for k in pairs[0][0] if all(k in mine and k in theirs for mine, theirs in pairs)]
-    keys.sort(key=lambda k: -med(theirs[k]["wall_s"] for _, theirs in pairs))
+    keys.sort(key=lambda k: -of(1, k, "wall_s"))
     name = kept[(1, repeats[0])]["checkout"]
     table = [f"Per run, medians over the repeat(s) {', '.join(map(str, repeats))}:", "",
              f"| run | this checkout: run / soak (s) | {name}: run / soak (s) | ratio of runs / of soaks |",
              "|---|---|---|---|"]
     for key in keys:
-        def of(which, field):
-            return med(pair[which][key][field] for pair in pairs)
-
-        run_ratio = med(theirs[key]["wall_s"] / mine[key]["wall_s"] for mine, theirs in pairs)
-        soak_ratio = med(theirs[key]["soak_s"] / max(mine[key]["soak_s"], 1e-9) for mine, theirs in pairs)
-        table.append(f"| {key} | {of(0, 'wall_s'):.1f} / {of(0, 'soak_s'):.1f} | {of(1, 'wall_s'):.1f} / "
-                     f"{of(1, 'soak_s'):.1f} | {run_ratio:.2f} / {soak_ratio:.2f} |")
+        table.append(f"| {key} | {of(0, key, 'wall_s'):.1f} / {of(0, key, 'soak_s'):.1f} | "
+                     f"{of(1, key, 'wall_s'):.1f} / {of(1, key, 'soak_s'):.1f} | "
+                     f"{ratio(key, 'wall_s'):.2f} / {ratio(key, 'soak_s'):.2f} |")
     return table
 
 

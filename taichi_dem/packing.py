@@ -38,9 +38,9 @@ def random_positions(radii: np.ndarray, lower, upper, rng: np.random.Generator,
     radii = np.asarray(radii, float)
     r_max = float(max(radii.max(), existing_r.max() if existing_r is not None and len(existing_r) else 0.0))
     cell = 2.0 * r_max
-    # Python floats, not numpy scalars, in the loop over candidates: the same IEEE
-    # double operations in the same order (the same bed for a seed), a few times
-    # faster than numpy's per-call overhead on 3-vectors.
+    # Python floats, not numpy 3-vectors, in the loop over candidates: the same IEEE
+    # double operations in the same order (the same bed for a seed), without numpy's
+    # overhead per call (docs/notes/2026-12-21-study-repeats.md).
     x0, y0, z0 = (float(v) for v in lower)
     buckets: dict[tuple[int, int, int], list[int]] = {}
     placed: list[tuple[float, float, float, float]] = []  # x, y, z, r

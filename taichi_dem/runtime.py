@@ -29,8 +29,8 @@ CACHE_ENV = "TAICHI_DEM_CACHE"
 # How hard Taichi optimises the kernels it compiles: "optimised" (the default) runs
 # its advanced IR passes, less its control-flow-graph pass (``cfg_optimization``,
 # store forwarding and dead stores over the kernel's flow graph, which LLVM's own
-# passes redo): that pass took half of the step's compilation and changed no bit of a
-# run nor its speed measurably (docs/notes/2026-12-21-compile-without-cfg-pass.md);
+# passes redo): without it a shape compiles faster, and its runs step to the same
+# bits as fast (BENCHMARKS.md, "Measurements behind the defaults");
 # "quick" skips them all, so that a kernel compiles about twice as fast and
 # steps somewhat slower (BENCHMARKS.md, "Start-up and compilation").  The
 # test suite compiles a kernel per engine it builds and runs each briefly, so it

@@ -53,19 +53,19 @@ ti.init = lambda *args, **kwargs: _init(*args, **{**kwargs, "cfg_optimization": 
 """
 
 
-@pytest.mark.slow  # two processes compile the optimised step (about a minute)
+@pytest.mark.slow  # four processes compile the optimised step
 def test_optimised_kernels_without_the_cfg_pass_step_bit_for_bit_as_with_it(tmp_path):
     """runtime.ensure_taichi leaves out Taichi's control-flow-graph pass, which only
-    forwards stores and drops dead ones: the fused and the team step soak the swelling
-    bed to the same bits with the pass as without."""
-    for mode, workers in (("fused", 1), ("fused", 2)):
-        path = tmp_path / f"{mode}{workers}.toml"
-        path.write_text(tomli_w.dumps(swelling_bed(mode, "dense", workers=workers)))
+    forwards stores and drops dead ones: the fused step, on one worker and on a team of
+    two, soaks the swelling bed to the same bits with the pass as without."""
+    for workers in (1, 2):
+        path = tmp_path / f"fused{workers}.toml"
+        path.write_text(tomli_w.dumps(swelling_bed("fused", "dense", workers=workers)))
         without = soaked_in_a_process(tmp_path, path, f"without{workers}")
         with_pass = soaked_in_a_process(tmp_path, path, f"with{workers}", WITH_CFG_PASS)
         assert int(without["rebuilds"]) > 20
         for key in with_pass:
-            np.testing.assert_array_equal(without[key], with_pass[key], err_msg=f"{mode} x {workers}: {key}")
+            np.testing.assert_array_equal(without[key], with_pass[key], err_msg=f"{workers} worker(s): {key}")
 
 
 def test_quick_kernels_agree_with_optimised_ones_to_round_off(tmp_path):
