@@ -48,9 +48,13 @@ def clean_contacts(contacts, sphere_count: int) -> np.ndarray:
     if pairs.min() < 0 or pairs.max() >= sphere_count:
         raise ValueError(f"contact indices must lie in [0, {sphere_count}); got "
                          f"{pairs.min()} to {pairs.max()}")
-    pairs = np.sort(pairs, axis=1)
-    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
-    return np.unique(pairs, axis=0)
+    first, second = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
+    distinct = first != second
+    # One key per pair, i * N + j (0 <= j < N): the keys sort as the rows (i, j) do, so
+    # their np.unique gives np.unique(rows, axis=0), which sorts rows as records and
+    # costs several times more at a run's 10^4 contacts per output.
+    keys = np.unique(first[distinct] * sphere_count + second[distinct])
+    return np.stack([keys // sphere_count, keys % sphere_count], axis=1)
 
 
 def contact_counts(species: np.ndarray, contacts: np.ndarray, species_a: int, species_b: int) -> tuple[int, int, int]:

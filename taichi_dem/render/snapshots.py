@@ -549,15 +549,21 @@ def initial_and_final(run, size: tuple[int, int], view: str, labels: tuple[str, 
     snaps.append(snaps[0] if last == first else load_snapshot(run, last))
     scene = SnapshotScene(run.meta, size=size, view=view)
     check_opengl(scene)
+    box = run.meta.get("box")
     own = []
     for snap, label in zip(snaps, labels):
-        scene.show(snap, label=label)
+        scene.show(snap, framing=frame_bounds([snap], box), label=label)
         own.append(scene.capture())
-    together = frame_bounds(snaps, run.meta.get("box"))
+    together = frame_bounds(snaps, box)
     alike = []
-    for snap, label in zip(snaps, labels):
-        scene.show(snap, framing=together, label=label)
-        alike.append(scene.capture())
+    for snap, label, picture in zip(snaps, labels, own):
+        # A bed that holds the other's extent (a swollen one, as a rule) is framed
+        # alike as on its own: the same scene, so the same picture, not drawn again.
+        if frame_bounds([snap], box) == together:
+            alike.append(picture)
+        else:
+            scene.show(snap, framing=together, label=label)
+            alike.append(scene.capture())
     scene.close()
     return tuple(own), side_by_side(alike)
 

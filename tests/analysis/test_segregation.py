@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from analysis_beds import lattice, layered_bed
-from taichi_dem.analysis import (contact_counts, find_contacts, segregation_index,
+from taichi_dem.analysis import (clean_contacts, contact_counts, find_contacts, segregation_index,
                                  segregation_index_from_counts)
 
 
@@ -63,6 +63,19 @@ def test_counts_by_hand_and_given_contacts():
     s = segregation_index(None, None, species, 0, 1, contacts=contacts)
     assert s == pytest.approx(1 / 3 + 1 / 3)
     assert contact_counts(species, np.array([[0, 1], [1, 2], [2, 3], [0, 3]]), 0, 1) == (1, 2, 1)
+
+
+def test_cleaned_contacts_are_the_sorted_unique_pairs():
+    """clean_contacts against its definition: each unordered pair once, no self pair,
+    rows in lexicographic order (what np.unique(rows, axis=0) gives)."""
+    rng = np.random.default_rng(3)
+    n = 50
+    contacts = rng.integers(0, n, size=(4000, 2))
+    expected = np.unique(np.sort(contacts, axis=1)[contacts[:, 0] != contacts[:, 1]], axis=0)
+    cleaned = clean_contacts(contacts, n)
+    assert cleaned.dtype == np.int64 and cleaned.shape == expected.shape
+    assert np.array_equal(cleaned, expected)
+    assert clean_contacts(np.array([[n - 1, 0], [0, n - 1]]), n).tolist() == [[0, n - 1]]
 
 
 def test_undefined_without_coarse_contacts():

@@ -138,6 +138,36 @@ def test_initial_and_final_are_each_framed_on_their_own_bed(tmp_path):
     assert heights["pair initial"] / heights["pair final"] == pytest.approx(top(settled) / top(swollen), rel=0.1)
 
 
+@pytest.mark.parametrize("grows", [True, False])
+def test_pair_reuses_the_picture_of_the_bed_that_sets_the_frame(tmp_path, monkeypatch, grows):
+    """The bed whose own frame is the pair's (the taller) is drawn once, for its own
+    picture and its half of the pair; the other half is drawn in the pair's frame.
+    A growing bed reuses the final picture, a shrinking one the initial."""
+    box = ((0, 0, 0), (0.1, 0.1, 1.0))
+    low, tall = random_bed(150, box=box, height=0.04, seed=1), random_bed(150, box=box, height=0.2, seed=2)
+    frames = [(0.0, low), (20.0, tall)] if grows else [(0.0, tall), (20.0, low)]
+    run = write_run_folder(tmp_path / "beds", frames, box=box, indices=False)
+    captures = []
+    capture = snapshots.SnapshotScene.capture
+    monkeypatch.setattr(snapshots.SnapshotScene, "capture", lambda self: captures.append(1) or capture(self))
+    (initial, final), pair = snapshots.initial_and_final(RunFolder(run), SIZE, "front", ("initial", "final"))
+    assert len(captures) == 3
+    reused, redrawn = (final, initial) if grows else (initial, final)
+    halves = {"initial": pair[:, :SIZE[0]], "final": pair[:, -SIZE[0]:]}
+    same_half, other_half = (halves["final"], halves["initial"]) if grows else (halves["initial"], halves["final"])
+    assert np.array_equal(same_half, reused)
+    # the other half: that bed drawn afresh in the pair's frame, not its own picture
+    folder = RunFolder(run)
+    snaps = [folder.load_frame(0), folder.load_frame(1)]
+    scene = snapshots.SnapshotScene(folder.meta, size=SIZE, view="front")
+    other = snaps[0] if grows else snaps[1]
+    scene.show(other, framing=snapshots.frame_bounds(snaps, folder.meta["box"]), label="initial" if grows else "final")
+    expected = capture(scene)
+    scene.close()
+    assert np.array_equal(other_half, expected)
+    assert not np.array_equal(other_half, redrawn)
+
+
 def test_defaults_single_frame_and_no_frame(tmp_path):
     one = write_run_folder(tmp_path / "one", [(0.0, random_bed(50))], indices=False)
     paths = snapshots.render_defaults(one, size=(160, 120))
