@@ -19,7 +19,8 @@ and the tangential spring of each.  On a dense grid the spheres are renumbered i
 order at every build (every per-sphere field moves with its sphere; ids stay, see
 state.py), so a sphere's partners j > i are the rest of its own row of cells and the
 four rows above it, contiguous runs of slots: a half stencil without a j > i test, and
-neighbours near each other in memory.  The hashed layout lists by walking each of the
+neighbours near each other in memory; the cells of a run that lie beyond the sphere's
+widest reach are not walked.  The hashed layout lists by walking each of the
 27 cells from its highest index down to j <= i.  The list stays valid while no sphere has moved
 or grown by more than half the skin since the build:
     2 max_i (|x_i - x_i,build| + (r_i - r_i,build)) < skin,
@@ -398,22 +399,32 @@ class NeighbourGrid:
         """New half list of slot i on a dense grid whose cells are in slot order: the
         partners j > i are exactly the rest of i's row of three cells and the four rows
         above it (13 cells, a half stencil), each a contiguous run of slots: no test of
-        j > i, no per-cell walk."""
+        j > i, no per-cell walk.  A row, or a run's first or last cell, that lies beyond
+        the reach of sphere i (faces_within_reach) is not walked: the list is the same,
+        and a fine sphere in a bed of coarse-sized cells tests far fewer candidates."""
         xi = self.state.x[i]
         ri = self.state.radius[i]
         skin = self.skin[None]
         n = self.cells_per_axis[None]
         b = self.sphere_bucket[i]  # the cell it was sorted into (not recomputed: the runs must bracket slot i)
         home = ti.Vector([b % n[0], (b // n[0]) % n[1], b // (n[0] * n[1])])
-        first_x = -1 if home[0] > 0 else 0
-        last_x = 1 if home[0] + 1 < n[0] else 0
+        near_lo, near_hi = self.faces_within_reach(xi, ri, skin, home)
+        first_x = -1 if home[0] > 0 and near_lo[0] != 0 else 0
+        last_x = 1 if home[0] + 1 < n[0] and near_hi[0] != 0 else 0
         count = 0
         needed = 0
         for row in ti.static(range(len(UPPER_ROWS))):
             dz = ti.static(UPPER_ROWS[row][0])
             dy = ti.static(UPPER_ROWS[row][1])
             cy = home[1] + dy
-            if cy >= 0 and cy < n[1] and home[2] + dz < n[2]:
+            wanted = 1
+            if ti.static(dz == 1):
+                wanted = near_hi[2]
+            if ti.static(dy == 1):
+                wanted = wanted * near_hi[1]
+            if ti.static(dy == -1):
+                wanted = wanted * near_lo[1]
+            if wanted != 0 and cy >= 0 and cy < n[1] and home[2] + dz < n[2]:
                 centre = b + (dz * n[1] + dy) * n[0]
                 start = self.bucket_start[centre + first_x]
                 if ti.static(row == 0):
@@ -422,6 +433,27 @@ class NeighbourGrid:
                 for j in range(start, end):
                     count, needed = self.consider(i, j, xi, ri, skin, count, needed, True)
         self.finish_list(i, count, needed)
+
+    @ti.func
+    def faces_within_reach(self, xi, ri, skin, home):
+        """(near_lo, near_hi): per axis, 1 where sphere i lies within its widest reach
+        r_i + r_max + skin of its cell's lower (upper) face, so that the neighbouring
+        cell on that side may hold a partner; 0 where no sphere there can be (every
+        such sphere lies beyond that face, farther than any pair's reach).  Measured in
+        cell units with a margin of 1e-3 cell for round-off; a sphere clamped into a
+        boundary cell from outside the box counts as near the face it crossed and far
+        from the other, which is exact (a partner beyond the far face lies a cell away).
+        r_max is that of this build: cell_size = 2 r_max + skin (size_cells)."""
+        n = self.cells_per_axis[None]
+        reach = ri + 0.5 * (self.cell_size[None] + skin)
+        near_lo = ti.Vector([1, 1, 1])
+        near_hi = ti.Vector([1, 1, 1])
+        for d in ti.static(range(3)):
+            u = (xi[d] - self.origin[None][d]) / self.extent[None][d] * n[d]
+            reach_u = reach / self.extent[None][d] * n[d] + 1e-3
+            near_lo[d] = ti.cast(u - home[d] < reach_u, ti.i32)
+            near_hi[d] = ti.cast(home[d] + 1 - u < reach_u, ti.i32)
+        return near_lo, near_hi
 
     @ti.func
     def settle_list(self, i, clock):

@@ -12,7 +12,7 @@ from builders import STIFF, SAP, brute_force_pairs, explicit_case, slots_by_id, 
 from taichi_dem.errors import CapacityError
 
 
-def polydisperse_case(count, size_ratio, seed, swelling=None, capacity=0, layout="auto"):
+def polydisperse_case(count, size_ratio, seed, swelling=None, capacity=0, layout="auto", skin_fraction=1.5):
     from taichi_dem.packing import random_positions
 
     rng = np.random.default_rng(seed)
@@ -28,8 +28,9 @@ def polydisperse_case(count, size_ratio, seed, swelling=None, capacity=0, layout
     species = [{"name": f"s{k}", "material": "m", "radius": float(edges[k] if size_ratio > 1 else r_min),
                 "swelling": swelling or {"law": "none"}} for k in range(4)]
     parts = [sphere(p, species=f"s{b}") for p, b in zip(x, band)]
-    # a wide skin lists many pairs across cell boundaries
-    contact = {"skin_fraction": 1.5, "neighbour_capacity": capacity, "grid": layout}
+    # a wide skin lists many pairs across cell boundaries; a narrow one leaves most
+    # spheres far from their cells' faces, whose neighbouring cells the listing skips
+    contact = {"skin_fraction": skin_fraction, "neighbour_capacity": capacity, "grid": layout}
     case = explicit_case(parts, material=SAP, species=species, box=box, contact=contact)
     return taichi_dem.load_case(case)
 
@@ -49,6 +50,23 @@ def test_grid_pairs_equal_brute_force(size_ratio, layout):
     skin = sim.engine.grid.skin[None]
     assert listed_pairs(sim) == brute_force_pairs(p["x"], p["radius"], skin)
     assert len(listed_pairs(sim)) > 100
+
+
+@pytest.mark.parametrize("size_ratio", [1.0, 4.0])
+def test_dense_lists_skip_only_cells_beyond_reach(size_ratio):
+    """A narrow skin in a bed of coarse-sized cells: a fine sphere reaches past few of
+    its cell's faces, and the lists still hold every pair brute force finds."""
+    case = polydisperse_case(800, size_ratio, seed=3, layout="dense", skin_fraction=0.05)
+    sim = taichi_dem.Simulation(case)
+    rng = np.random.default_rng(4)
+    for shuffle in range(3):  # the packing as made, then the spheres moved by up to a cell
+        if shuffle:
+            x = sim.engine.state.x.to_numpy()
+            x += rng.uniform(-1, 1, x.shape) * sim.engine.grid.cell_size[None]
+            sim.engine.state.x.from_numpy(x)
+            sim.engine.compute_loads()
+        p = sim.particles()
+        assert listed_pairs(sim) == brute_force_pairs(p["x"], p["radius"], sim.engine.grid.skin[None])
 
 
 @pytest.mark.parametrize("layout", ["dense", "hashed"])
