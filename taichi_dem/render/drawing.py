@@ -11,17 +11,20 @@ draws everything itself.
 
 The second process draws only once it has its imports, which it gets from the cores
 the run leaves idle.  Where it still has not when this process has drawn its own
-share, and does not within about what the imports would cost here (IMPORTS_WAIT_S),
-the cores are busy with other work, beside which a process at nice 19 draws slowly:
-this process stops it and draws that share too.  (A batch whose runs fill the cores
-does not start it at all: its worker draws each run in one process, batch/task.py,
-``draw_in_worker``.)
+share, the cores are busy with other work, beside which a process at nice 19 draws
+slowly: this process stops it and draws that share too, at once where the run gave it
+several times what its imports cost (STARVED_AFTER_S), else after waiting about that
+cost (IMPORTS_WAIT_S) for a short run's imports to end.  A process that has seen its
+second process starve starts no other (a run server's later runs, batch/task.py, on a
+host that other work keeps busy), and a batch whose runs fill the cores does not start
+one at all: its worker draws each run in one process (``draw_in_worker``).
 """
 from __future__ import annotations
 
 import concurrent.futures
 import multiprocessing
 import sys
+import time
 from pathlib import Path
 
 # How long this process waits for the second process to finish its imports before
@@ -29,6 +32,9 @@ from pathlib import Path
 # 1.9 s on the 2-core machine of BENCHMARKS.md), so that waiting never costs much more
 # than not waiting.
 IMPORTS_WAIT_S = 2.0
+# A second process still importing this long after it started had several times what
+# its imports cost and did not get it: the cores are busy, and waiting is lost time.
+STARVED_AFTER_S = 4 * IMPORTS_WAIT_S
 
 
 def _import_drawing() -> None:
@@ -86,6 +92,10 @@ class Drawer:
     second process draws the renders and the diagnostics chart, this one the
     indices and bed charts (timed in docs/visualisation.md)."""
 
+    # Set when a second process of this process was found starved (draw): from then
+    # on this process draws alone, as the cores it would run on are busy.
+    starved_here = False
+
     def __init__(self, renders: bool, plots: bool, second_process: bool = True, prepare=_import_drawing,
                  messages=None):
         """``prepare``: what the second process runs first (its imports; a test may
@@ -97,7 +107,8 @@ class Drawer:
         self.shares = [tuple(there), tuple(here)]
         self.pool = None
         self.imported = None  # the second process's imports (a future)
-        if second_process and there and here:
+        self.started = time.monotonic()
+        if second_process and there and here and not Drawer.starved_here:
             try:
                 self.pool = concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
                 self.imported = self.pool.submit(prepare)
@@ -115,8 +126,11 @@ class Drawer:
         remote = self._hand_over(there, out)
         _draw_share(here, str(out), self.messages)
         if remote is None and self.pool is not None:
-            concurrent.futures.wait([self.imported], timeout=IMPORTS_WAIT_S)
+            if time.monotonic() - self.started < STARVED_AFTER_S:  # a short run: its imports may be nearly done
+                concurrent.futures.wait([self.imported], timeout=IMPORTS_WAIT_S)
             remote = self._hand_over(there, out)
+            if remote is None and not self.imported.done():  # starved (not dead)
+                Drawer.starved_here = True
         if remote is None:
             self._stop()  # the cores are busy with other work: this process draws faster
             _draw_share(there, str(out), self.messages)

@@ -550,16 +550,17 @@ def initial_and_final(run, size: tuple[int, int], view: str, labels: tuple[str, 
     scene = SnapshotScene(run.meta, size=size, view=view)
     check_opengl(scene)
     box = run.meta.get("box")
+    framings = [frame_bounds([snap], box) for snap in snaps]
     own = []
-    for snap, label in zip(snaps, labels):
-        scene.show(snap, framing=frame_bounds([snap], box), label=label)
+    for snap, label, framing in zip(snaps, labels, framings):
+        scene.show(snap, framing=framing, label=label)
         own.append(scene.capture())
     together = frame_bounds(snaps, box)
     alike = []
-    for snap, label, picture in zip(snaps, labels, own):
+    for snap, label, framing, picture in zip(snaps, labels, framings, own):
         # A bed that holds the other's extent (a swollen one, as a rule) is framed
         # alike as on its own: the same scene, so the same picture, not drawn again.
-        if frame_bounds([snap], box) == together:
+        if framing == together:
             alike.append(picture)
         else:
             scene.show(snap, framing=together, label=label)

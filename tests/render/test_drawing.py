@@ -16,6 +16,12 @@ EXPECTED = {"images/initial.png", "images/final.png", "images/initial_final.png"
             "plots/indices.pdf", "plots/bed.png", "plots/diagnostics.png"}
 
 
+@pytest.fixture(autouse=True)
+def no_starved_second_process_yet(monkeypatch):
+    """Each test starts as a fresh process: no second process seen starved."""
+    monkeypatch.setattr(drawing.Drawer, "starved_here", False)
+
+
 def written(run) -> set[str]:
     return {str(p.relative_to(run)) for p in run.rglob("*") if p.suffix in (".png", ".pdf")}
 
@@ -45,6 +51,7 @@ def test_a_killed_drawing_process_leaves_the_drawing_to_this_one(bed_run):
             os.kill(pid, signal.SIGKILL)
         drawer.draw(bed_run)
     assert EXPECTED <= written(bed_run)
+    assert not drawing.Drawer.starved_here  # dead, not starved: a later run tries again
 
 
 def test_a_second_process_still_importing_at_the_end_is_stopped_and_its_share_drawn_here(bed_run):
@@ -56,6 +63,26 @@ def test_a_second_process_still_importing_at_the_end_is_stopped_and_its_share_dr
         assert drawer.drew_on == 1
         assert drawer.pool is None
     assert processes and not any(p.is_alive() for p in processes)
+    assert EXPECTED <= written(bed_run)
+    # and this process starts no second process for its later runs
+    assert drawing.Drawer.starved_here
+    with drawing.Drawer(renders=True, plots=True) as later:
+        assert later.pool is None
+        later.draw(bed_run)
+        assert later.drew_on == 1
+
+
+def test_a_long_run_does_not_wait_for_a_starved_second_process(bed_run, monkeypatch):
+    """A second process that had several times its imports' cost (a long soak) and is
+    still importing was starved: this process draws its share at once, no waiting."""
+    waits = []
+    monkeypatch.setattr(drawing.concurrent.futures, "wait", lambda *a, **k: waits.append(a))
+    with drawing.Drawer(renders=True, plots=True, prepare=functools.partial(time.sleep, 600)) as drawer:
+        drawer.started -= drawing.STARVED_AFTER_S  # the run soaked that long
+        drawer.draw(bed_run)
+        assert drawer.drew_on == 1
+    assert waits == []
+    assert drawing.Drawer.starved_here
     assert EXPECTED <= written(bed_run)
 
 
