@@ -27,7 +27,11 @@ repeats, last in even ones), and gives each repeat's ratio and their median;
 workers (1 on a 2-core machine: one core each), so that the host's changes of speed,
 which on a shared VM reach 1.3-1.5x within minutes, hit both codes alike; each call's
 wall time is then about its runs' sum, and the ratio of the runs' sums estimates the
-ratio of the `--jobs 2` calls, whose wall time the sum over two workers sets.
+ratio of the `--jobs 2` calls, whose wall time the sum over two workers sets.  A call
+that ends first runs again, untimed, until the other has ended (`keep_busy`; rows with
+`kept_busy`), so that the slower call does not run its end alone, faster than beside a
+run (about 8 % on this machine: docs/notes/2026-12-22-listing-within-reach.md); rows
+without ``kept_busy`` (every repeat saved by 2026-12-22) ran without it.
 `--group` and `--soak` time a part of the study (each checkout's own case files, with
 `time.soak` set), short enough to repeat; such a call prints its comparison and saves
 it in benchmarks/results/study_part.json, leaving this page to the whole study.
@@ -42,6 +46,7 @@ import argparse
 import json
 import os
 import re
+import signal
 import statistics
 import subprocess
 import sys
@@ -69,12 +74,12 @@ def shortened_cases(checkout: Path, folder: Path, soak: float) -> Path:
     return folder
 
 
-def reproduce(checkout: Path, work: Path, seeds: int, jobs: int, groups=(), soak: float | None = None,
-              extra=()) -> dict:
-    """One call of the study (or of its ``groups``, soaking ``soak`` s where given, with
-    the further arguments ``extra``) in ``checkout`` (its .venv's Python where it has
-    one, else this interpreter with the checkout first on the path), cold kernel cache,
-    into ``work``/study."""
+def reproduce_command(checkout: Path, work: Path, seeds: int, jobs: int, groups=(), soak: float | None = None,
+                      extra=()) -> tuple[list[str], dict]:
+    """(command, environment) of one call of the study (or of its ``groups``, soaking
+    ``soak`` s where given, with the further arguments ``extra``) in ``checkout`` (its
+    .venv's Python where it has one, else this interpreter with the checkout first on
+    the path), cold kernel cache ``work``/cache, into ``work``/study."""
     cache, out = work / "cache", work / "study"
     python = checkout / ".venv" / "bin" / "python"
     own_python = python.is_file() and checkout != ROOT
@@ -93,6 +98,38 @@ def reproduce(checkout: Path, work: Path, seeds: int, jobs: int, groups=(), soak
     if soak is not None:
         command += ["--cases", str(shortened_cases(checkout, work / "cases", soak))]
     command += list(extra)
+    return command, env
+
+
+def keep_busy(checkout: Path, work: Path, seeds: int, jobs: int, groups, soak, stop) -> None:
+    """Until ``stop`` (a threading.Event) is set, keep the host as busy as ``checkout``'s
+    call kept it: the same call again and again into fresh folders under ``work``, not
+    timed; the one running when ``stop`` is set is ended."""
+    round_ = 0
+    while not stop.is_set():
+        round_ += 1
+        folder = work / f"busy-{round_}"
+        folder.mkdir()
+        command, env = reproduce_command(checkout, folder, seeds, jobs, groups, soak)
+        process = subprocess.Popen(command, cwd=checkout, env=env, stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.DEVNULL, start_new_session=True)
+        while process.poll() is None and not stop.wait(1.0):
+            pass
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGTERM)
+            try:
+                process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait()
+
+
+def reproduce(checkout: Path, work: Path, seeds: int, jobs: int, groups=(), soak: float | None = None,
+              extra=()) -> dict:
+    """One call of the study (reproduce_command), timed, and what it left: see the
+    module docstring."""
+    cache, out = work / "cache", work / "study"
+    command, env = reproduce_command(checkout, work, seeds, jobs, groups, soak, extra)
     before = os.getloadavg()[0]
     started = time.perf_counter()
     done = subprocess.run(command, cwd=checkout, env=env, capture_output=True, text=True)
@@ -121,19 +158,34 @@ def measure(seeds: int, jobs: int, baselines: list[Path], repeats: int = 1, grou
             soak: float | None = None, side_by_side: bool = False) -> dict:
     """The rows of every call; ``side_by_side``: a repeat's calls run at the same time
     (each on its ``jobs`` workers), so that a change of the machine's speed hits them
-    alike, where one after the other it may not."""
+    alike, where one after the other it may not, and a call that has ended runs again,
+    untimed, until every call of its repeat has (keep_busy): the calls still running
+    share the host with it as they did, not run faster alone (a soaking step of this
+    machine is about 8 % faster without a second run beside it:
+    docs/notes/2026-12-22-listing-within-reach.md)."""
+    import threading
     from concurrent.futures import ThreadPoolExecutor
 
     rows = []
     codes = list(enumerate([("this checkout", ROOT)] + [("baseline", b) for b in baselines]))
     with tempfile.TemporaryDirectory() as tmp:
         for repeat in range(1, repeats + 1):
+            ended, lock, everyone_ended = [0], threading.Lock(), threading.Event()
+
             def call(code, label, checkout):
                 work = Path(tmp) / f"{repeat}-{code}"
                 work.mkdir()
-                row = {"label": label, "code": code, "repeat": repeat,
-                       **reproduce(checkout, work, seeds, jobs, groups, soak)}
+                try:
+                    row = {"label": label, "code": code, "repeat": repeat, "kept_busy": side_by_side,
+                           **reproduce(checkout, work, seeds, jobs, groups, soak)}
+                finally:  # a failed call counts as ended: the others must not wait for it
+                    with lock:
+                        ended[0] += 1
+                        if ended[0] == len(codes):
+                            everyone_ended.set()
                 print(row, flush=True)
+                if side_by_side:
+                    keep_busy(checkout, work, seeds, jobs, groups, soak, everyone_ended)
                 return row
 
             order = codes if repeat % 2 else codes[::-1]
