@@ -206,7 +206,7 @@ class NeighbourGrid:
             value = 0.0
             upper = float(CELL_CLAMP)
             if ti.static(self.layout == "dense"):
-                value = (position[d] - self.origin[None][d]) / self.extent[None][d] * self.cells_per_axis[None][d]
+                value = self.dense_coordinate(position, d)
                 upper = self.cells_per_axis[None][d] - 1.0
             else:
                 value = (position[d] - self.origin[None][d]) / self.cell_size[None]
@@ -215,6 +215,12 @@ class NeighbourGrid:
             lower = 0.0 if ti.static(self.layout == "dense") else -float(CELL_CLAMP)
             cell[d] = ti.cast(ti.floor(ti.math.clamp(value, lower, upper)), ti.i32)
         return cell
+
+    @ti.func
+    def dense_coordinate(self, position, d: ti.template()):
+        """A position's coordinate along axis d in cells of the dense grid (cell k spans
+        [k, k + 1)), as binning and the listing's reach test both take it."""
+        return (position[d] - self.origin[None][d]) / self.extent[None][d] * self.cells_per_axis[None][d]
 
     @ti.func
     def bucket_of(self, cell):
@@ -449,7 +455,7 @@ class NeighbourGrid:
         near_lo = ti.Vector([1, 1, 1])
         near_hi = ti.Vector([1, 1, 1])
         for d in ti.static(range(3)):
-            u = (xi[d] - self.origin[None][d]) / self.extent[None][d] * n[d]
+            u = self.dense_coordinate(xi, d)
             reach_u = reach / self.extent[None][d] * n[d] + 1e-3
             near_lo[d] = ti.cast(u - home[d] < reach_u, ti.i32)
             near_hi[d] = ti.cast(home[d] + 1 - u < reach_u, ti.i32)
